@@ -23,7 +23,7 @@ _ENVS = {
 }
 for _id, _entry in _ENVS.items():
     if _id not in registry:
-        register(id=_id, entry_point=_entry, disable_env_checker=True)
+        register(id=_id, entry_point=_entry)
 
 _LAZY = {
     "ESOCBFSafetyFilter": "esocbf_gym.wrapper",

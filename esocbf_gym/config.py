@@ -1,0 +1,228 @@
+"""Typed, strictly validated configuration of the ESO-CBF safety filter.
+
+`FilterConfig` is a frozen dataclass: every field is checked at construction, so a bad value
+fails before an episode starts, with the field named in the message. `FilterConfig.from_yaml`
+reads a YAML mapping with `yaml.safe_load`; unknown keys are errors.
+
+Example
+-------
+>>> cfg = FilterConfig(omega=(20, 10, 20, 10, 5, 5, 5), delta=203.0)
+>>> cfg.k1, cfg.k2, cfg.margin
+(10.0, 5.0, 'paper')
+>>> cfg.replace(margin="sound", delta_d=2000.0).margin
+'sound'
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+MARGIN_MODES = ("paper", "sound", "none")
+"""Margin modes of the barrier (see `esocbf_gym.wrapper` docs for what each guarantees)."""
+
+START_MODES = ("hold", "pass", "relaxed")
+"""What the filter does while ĥ(x̂) ≤ 0 at the start of an episode (Theorem 1 needs ĥ(x̂₀) > 0)."""
+
+INVALID_ACTION_MODES = ("raise", "safe")
+DISCRETIZATIONS = ("zoh", "euler")
+Z3_INITS = ("zero", "gravity")
+MASS_MATRIX_AT = ("measured", "estimate")
+
+# Section VI of the paper: ω1 of the no-delay experiment and δ1 (torque limits u¹max).
+PAPER_OMEGA1 = (20.0, 10.0, 20.0, 10.0, 5.0, 5.0, 5.0)
+
+
+def _float(name: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"FilterConfig.{name} must be a number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise ValueError(f"FilterConfig.{name} must be finite, got {value!r}")
+    if positive and out <= 0.0:
+        raise ValueError(f"FilterConfig.{name} must be > 0, got {out}")
+    if nonneg and out < 0.0:
+        raise ValueError(f"FilterConfig.{name} must be >= 0, got {out}")
+    return out
+
+
+def _vector(name: str, value: Any, *, positive: bool = False) -> tuple[float, ...]:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = (value,)
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"FilterConfig.{name} must be a number or a list of numbers, got {value!r}") from None
+    if arr.size == 0:
+        raise ValueError(f"FilterConfig.{name} must not be empty")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"FilterConfig.{name} must be finite, got {value!r}")
+    if positive and np.any(arr <= 0.0):
+        raise ValueError(f"FilterConfig.{name} must be > 0 elementwise, got {value!r}")
+    return tuple(float(x) for x in arr)
+
+
+def _choice(name: str, value: Any, options: Sequence[str]) -> str:
+    if value not in options:
+        raise ValueError(f"FilterConfig.{name} must be one of {list(options)}, got {value!r}")
+    return str(value)
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """Parameters of `ESOCBFSafetyFilter`.
+
+    | field | unit | meaning (paper reference) |
+    |---|---|---|
+    | omega | rad/s | ESO bandwidth per joint (ω, eq. 11); a scalar broadcasts |
+    | beta | – | ESO gain shape (β1, β2, β3), Hurwitz: β1 > 0, β3 > 0, β1β2 > β3 (eq. 12) |
+    | delta | rad/s² | bound δ on the lumped uncertainty Δd (Assumption 1, section VI) |
+    | delta_d | rad/s³ | bound δ_d on d/dt Δd; required by `margin="sound"` |
+    | k1, k2 | 1/s | class-K gains of the HOCBF (eq. 21) |
+    | delay | s | input delay l_p; > 0 selects the predictive ESO (eq. 22); None: the env's |
+    | margin | – | "paper" (γ of eq. 20/26 added to the radius, eq. 28), "sound", "none" |
+    | discretization | – | "zoh" (exact, default) or "euler" (the paper's forward Euler) |
+    | z3_init | – | ẑ3(0): "zero" (paper) or "gravity" (−M⁻¹G, Remark 2) |
+    | solver | – | a qpsolvers backend name (default "piqp"), or "fast" for the exact path only |
+    | fast_path | – | use the exact one-row solver when it applies (verified against piqp) |
+    | slack_weight | – | weight of the slack in the relaxed QP used when the QP is infeasible |
+    | brake_gain | 1/s | damping of the braking fallback torque (acts on the ESO velocity) |
+    | hold_gain | 1/s² | stiffness of the start-of-episode hold towards q(0) |
+    | start | – | "hold", "pass" or "relaxed": behaviour while ĥ(x̂) ≤ 0 at the start |
+    | max_hold_time | s | the hold ends by then even if ĥ(x̂) ≤ 0 (reported) |
+    | on_invalid_action | – | "raise" (ValueError) or "safe" (replace by the braking torque) |
+    | observe_estimates | – | append ẑ2 and ẑ3 to the observation |
+    | mass_matrix_at | – | M⁻¹u of the ESO at the measured q ("measured", eq. 11) or at ẑ1 |
+    | mu1, mu2 | kg·m² | bounds of M(q) eigenvalues (Property 1), used by the PESO bound eq. 26 |
+    """
+
+    omega: tuple[float, ...] = PAPER_OMEGA1
+    beta: tuple[float, float, float] = (3.0, 3.0, 1.0)
+    delta: float = 203.0
+    delta_d: float | None = None
+    k1: float = 10.0
+    k2: float = 5.0
+    delay: float | None = None
+    margin: str = "paper"
+    discretization: str = "zoh"
+    z3_init: str = "zero"
+    solver: str = "piqp"
+    fast_path: bool = True
+    slack_weight: float = 1.0e6
+    brake_gain: float = 20.0
+    hold_gain: float = 100.0
+    start: str = "hold"
+    max_hold_time: float = 2.0
+    on_invalid_action: str = "raise"
+    observe_estimates: bool = False
+    mass_matrix_at: str = "measured"
+    mu1: float = 1.0
+    mu2: float = 10.0
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        s(self, "omega", _vector("omega", self.omega, positive=True))
+        beta = _vector("beta", self.beta, positive=True)
+        if len(beta) != 3:
+            raise ValueError(f"FilterConfig.beta must have 3 entries (β1, β2, β3), got {len(beta)}")
+        if not beta[0] * beta[1] > beta[2]:
+            raise ValueError(
+                f"FilterConfig.beta={beta} is not Hurwitz: need β1 > 0, β3 > 0 and β1·β2 > β3 (eq. 12)"
+            )
+        s(self, "beta", beta)
+        s(self, "delta", _float("delta", self.delta, nonneg=True))
+        if self.delta_d is not None:
+            s(self, "delta_d", _float("delta_d", self.delta_d, nonneg=True))
+        s(self, "k1", _float("k1", self.k1, positive=True))
+        s(self, "k2", _float("k2", self.k2, positive=True))
+        if self.delay is not None:
+            s(self, "delay", _float("delay", self.delay, nonneg=True))
+        s(self, "margin", _choice("margin", self.margin, MARGIN_MODES))
+        s(self, "discretization", _choice("discretization", self.discretization, DISCRETIZATIONS))
+        s(self, "z3_init", _choice("z3_init", self.z3_init, Z3_INITS))
+        if not isinstance(self.solver, str) or not self.solver:
+            raise ValueError(f"FilterConfig.solver must be a qpsolvers backend name, got {self.solver!r}")
+        if not isinstance(self.fast_path, bool):
+            raise ValueError(f"FilterConfig.fast_path must be true or false, got {self.fast_path!r}")
+        s(self, "slack_weight", _float("slack_weight", self.slack_weight, positive=True))
+        s(self, "brake_gain", _float("brake_gain", self.brake_gain, nonneg=True))
+        s(self, "hold_gain", _float("hold_gain", self.hold_gain, nonneg=True))
+        s(self, "start", _choice("start", self.start, START_MODES))
+        s(self, "max_hold_time", _float("max_hold_time", self.max_hold_time, nonneg=True))
+        s(self, "on_invalid_action", _choice("on_invalid_action", self.on_invalid_action, INVALID_ACTION_MODES))
+        if not isinstance(self.observe_estimates, bool):
+            raise ValueError(f"FilterConfig.observe_estimates must be true or false, got {self.observe_estimates!r}")
+        s(self, "mass_matrix_at", _choice("mass_matrix_at", self.mass_matrix_at, MASS_MATRIX_AT))
+        s(self, "mu1", _float("mu1", self.mu1, positive=True))
+        s(self, "mu2", _float("mu2", self.mu2, positive=True))
+        if self.mu2 < self.mu1:
+            raise ValueError(f"FilterConfig.mu2 ({self.mu2}) must be >= mu1 ({self.mu1})")
+        if self.margin == "sound" and self.delta_d is None:
+            raise ValueError("FilterConfig.delta_d is required by margin='sound' (bound on |d/dt Δd|, rad/s³)")
+
+    # ------------------------------------------------------------------ construction helpers
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> FilterConfig:
+        """Build from a mapping; unknown keys raise ValueError naming them."""
+        if not isinstance(data, Mapping):
+            raise ValueError(f"FilterConfig expects a mapping, got {type(data).__name__}")
+        known = set(cls.field_names())
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"FilterConfig got unknown keys: {unknown}; known keys: {sorted(known)}")
+        return cls(**dict(data))
+
+    @classmethod
+    def from_yaml(cls, path: str | os.PathLike[str]) -> FilterConfig:
+        """Load from a YAML file (`yaml.safe_load`). A top-level `filter:` section is accepted."""
+        import yaml
+
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+        if data is None:
+            data = {}
+        if isinstance(data, Mapping) and set(data) == {"filter"}:
+            data = data["filter"]
+        return cls.from_dict(data)
+
+    def replace(self, **overrides: Any) -> FilterConfig:
+        """A copy with `overrides` applied (unknown names raise ValueError)."""
+        unknown = sorted(set(overrides) - set(self.field_names()))
+        if unknown:
+            raise ValueError(f"unknown FilterConfig override(s): {unknown}")
+        return dataclasses.replace(self, **overrides)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python mapping (lists, floats, strings): what is written next to every result."""
+        out: dict[str, Any] = {}
+        for name in self.field_names():
+            v = getattr(self, name)
+            out[name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+    def to_yaml(self, path: str | os.PathLike[str]) -> None:
+        """Write the resolved config atomically (temp file + rename)."""
+        import yaml
+
+        from esocbf_gym.io import atomic_write_text
+
+        atomic_write_text(path, yaml.safe_dump(self.to_dict(), sort_keys=False))
+
+    def omega_for(self, n: int) -> np.ndarray:
+        """ω as an (n,) array; a single value broadcasts, any other length is an error."""
+        if len(self.omega) == 1:
+            return np.full(n, self.omega[0])
+        if len(self.omega) != n:
+            raise ValueError(f"FilterConfig.omega has {len(self.omega)} entries but the robot has {n} joints")
+        return np.asarray(self.omega, dtype=float)
