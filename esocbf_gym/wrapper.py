@@ -1,0 +1,406 @@
+"""`ESOCBFSafetyFilter`: the ESO-CBF safety filter as a `gymnasium.Wrapper`.
+
+The wrapper only connects pure pieces: the observer (`observer.py`, eq. 11 / eq. 22), the error
+bound (`bounds.py`, eqs. 14, 20, 26), the margin (`margins.py`), the barrier rows (`barriers.py`,
+eqs. 21, 28) and the QP (`qp.py`). It sees joint positions and the torque it applies, nothing
+else: never the simulator's velocities or disturbance.
+
+Per step (control period dt)
+----------------------------
+1. u_nom ← the action (N·m), checked for shape and finiteness;
+2. robot terms at the estimate: p(ẑ1), J(ẑ1), J(ẑ1)M(ẑ1)⁻¹, J̇(ẑ1, a)·a with a = ẑ2 + β1ω∘z̃1;
+3. one HOCBF row per obstacle: ĥ = ‖p(ẑ1) − c‖² − (r + m(t))² (eq. 28), row of eq. 21;
+   the margin m(t) is tabulated at reset with ṁ, m̈, which enter ĥ̇ and ĥ̈ as
+   ĥ̇ ∋ −2(r+m)ṁ and ĥ̈ ∋ −2ṁ² − 2(r+m)m̈;
+4. u ← argmin ‖u − u_nom‖² s.t. rows and the torque box (fast exact path or qpsolvers);
+5. env.step(u); the observer is advanced with the measurement q_k and the applied u_k.
+
+Margin modes (`FilterConfig.margin`)
+------------------------------------
+| mode | margin m(t) | guarantees, under which assumptions |
+|---|---|---|
+| "paper" | γ(δ, t) of eq. 20 (eq. 26 with delay) | the paper's construction; γ bounds a joint-space state-error norm, not metres, and its φ drops the forcing term, so nothing is guaranteed in metres |
+| "sound" | Σ_k ρ_k γ_q,k(t) (per-joint position bound with the δ_d forcing term, times a global Lipschitz constant of p) | if \\|Δd − ẑ3(0)\\| ≤ δ, \\|d/dt Δd\\| ≤ δ_d, q̇(0) = 0 and the QP is feasible: ‖p(q) − p(ẑ1)‖ ≤ m, the barrier on the estimate holds in continuous time (the velocity-error term is added as a robustness term), hence h(q) ≥ 0 |
+| "none" | 0 | a plain HOCBF on the estimates |
+
+Start of an episode (`FilterConfig.start`)
+------------------------------------------
+Theorem 1 requires ĥ(x̂₀) > 0, but γ is large in the first instants (δ/ω² of initial error in
+ẑ3), so ĥ ≤ 0 at first. The filter is in phase "start" until ĥ > 0 and ψ1 ≥ 0 for every obstacle
+(or `max_hold_time` passes, which is reported):
+
+* "hold" (default): the arm is held at q(0) by a gravity-compensated PD on the observer's
+  estimates, u = G(ẑ1) − M(ẑ1)(K_p(ẑ1 − q(0)) + K_d ẑ2), clipped to the box;
+* "pass": u_nom passes (clipped) unfiltered; no guarantee until the phase ends;
+* "relaxed": the slack-relaxed QP from the first step (the best safe action while ĥ ≤ 0).
+
+`info["safety_filter"]["phase"]` is "start" or "active".
+
+Fallbacks
+---------
+An infeasible QP is re-solved with a slack (status "relaxed"); if that fails too, or the inputs
+are not finite, the braking torque u = G(ẑ1) − M(ẑ1)·brake_gain·ẑ2 (clipped) is applied
+("fallback_brake"). No solver error escapes mid-episode.
+
+Example
+-------
+>>> import gymnasium as gym, esocbf_gym
+>>> from esocbf_gym.agents import PIDController
+>>> env = esocbf_gym.ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"))
+>>> pid = PIDController.from_env(env)
+>>> obs, info = env.reset(seed=0)
+>>> action, _ = pid.predict(obs)
+>>> obs, reward, terminated, truncated, info = env.step(action)
+>>> sorted(info["safety_filter"])[:3]
+['gamma', 'h_hat', 'intervened']
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from esocbf_gym.barriers import SphereBarrier, velocity_error_robustness
+from esocbf_gym.bounds import PaperBound, PESOBound, SoundBound
+from esocbf_gym.config import FilterConfig
+from esocbf_gym.margins import (
+    MarginTable,
+    joint_lipschitz,
+    paper_margin_table,
+    sound_margin_table,
+    zero_margin_table,
+)
+from esocbf_gym.observer import ESO, PredictiveESO
+from esocbf_gym.qp import SafetyQP
+from esocbf_gym.robot_model import PinocchioRobotModel, RobotModel
+
+_DEFAULT_HORIZON_S = 10.0
+
+
+def _as_obstacles(obstacles: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Accept [(centre, radius), ...] or objects with .center/.radius; return (K,3), (K,)."""
+    if obstacles is None:
+        raise ValueError("obstacles is required for environments without a safety_spec")
+    centers, radii = [], []
+    for ob in obstacles:
+        if hasattr(ob, "center"):
+            c, r = ob.center, ob.radius
+        else:
+            c, r = ob
+        centers.append(np.asarray(c, float).reshape(3))
+        radii.append(float(r))
+    if not centers:
+        raise ValueError("obstacles must contain at least one (center, radius)")
+    return np.array(centers), np.array(radii)
+
+
+class ESOCBFSafetyFilter(gym.Wrapper):
+    """Filters a torque action into the closest safe torque (paper eqs. 11, 21, 28).
+
+    Parameters
+    ----------
+    env : a Gymnasium env whose action is joint torque in N·m. The project's envs expose
+        `env.unwrapped.safety_spec` and need nothing else.
+    config : FilterConfig, mapping, YAML path or None (defaults).
+    robot_model : controller-side model (RobotModel); default: Pinocchio from the spec's file.
+    obstacles : [(centre (3,) m, radius m), ...]; default: the spec's.
+    torque_limits : (n,) N·m, symmetric box; default: the spec's or the action space's.
+    dt : control period (s); default: the spec's.
+    q_from_obs : callable obs → q (rad, (n,)); default: the spec's.
+    horizon_s : length of the precomputed margin table (s); afterwards the bound's final value.
+    **overrides : FilterConfig fields.
+
+    `info["safety_filter"]` (every step and at reset)
+    -------------------------------------------------
+    | key | unit | meaning |
+    |---|---|---|
+    | u_nom | N·m | the action received |
+    | u_safe | N·m | the torque sent to the env |
+    | intervened | bool | ‖u_safe − u_nom‖ > 1e-9 |
+    | h_hat | m² | ĥ(ẑ1) per obstacle (eq. 28) |
+    | psi1 | m²/s | ψ1 = ĥ̇ + k1 ĥ per obstacle |
+    | gamma | m | the margin m(t) added to every radius |
+    | qp_status | str | unconstrained, fast_path, optimal, relaxed, fallback_brake, hold, pass, invalid_input |
+    | solve_time_s | s | time spent in the QP |
+    | z_hat | – | observer state (3, n): ẑ1 rad, ẑ2 rad/s, ẑ3 rad/s² |
+    | phase | str | "start" or "active" |
+    | t | s | filter time since reset |
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        config: FilterConfig | dict | str | None = None,
+        *,
+        robot_model: RobotModel | None = None,
+        obstacles: Sequence[Any] | None = None,
+        torque_limits: Sequence[float] | np.ndarray | None = None,
+        dt: float | None = None,
+        q_from_obs: Callable[[Any], np.ndarray] | None = None,
+        horizon_s: float = _DEFAULT_HORIZON_S,
+        **overrides: Any,
+    ) -> None:
+        super().__init__(env)
+        cfg = self._resolve_config(config, overrides)
+        spec = getattr(env.unwrapped, "safety_spec", None)
+
+        if robot_model is None:
+            if spec is None:
+                raise ValueError("robot_model is required for environments without a safety_spec")
+            robot_model = PinocchioRobotModel.from_mjcf(spec.model_path, spec.ee_frame)
+        if not isinstance(robot_model, RobotModel):
+            raise ValueError("robot_model must implement esocbf_gym.robot_model.RobotModel")
+        self.model = robot_model
+        n = int(robot_model.n)
+        self.n = n
+
+        if obstacles is None and spec is not None:
+            obstacles = spec.obstacles
+        self.centers, self.radii = _as_obstacles(obstacles)
+        if np.any(~np.isfinite(self.centers)) or np.any(~(self.radii > 0)):
+            raise ValueError("obstacles must have finite centres and radii > 0")
+
+        if torque_limits is None:
+            if spec is not None:
+                torque_limits = spec.torque_limits
+            elif isinstance(env.action_space, gym.spaces.Box):
+                torque_limits = env.action_space.high
+            else:
+                raise ValueError("torque_limits is required for environments without a safety_spec")
+        tau = np.asarray(torque_limits, float).reshape(-1)
+        if tau.shape != (n,) or np.any(~np.isfinite(tau)) or np.any(tau <= 0):
+            raise ValueError(f"torque_limits must be {n} finite positive values, got {torque_limits!r}")
+        self.torque_limits = tau
+
+        if dt is None:
+            if spec is None:
+                raise ValueError("dt is required for environments without a safety_spec")
+            dt = spec.dt
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        self.dt = float(dt)
+
+        if q_from_obs is None:
+            if spec is None:
+                raise ValueError("q_from_obs (obs -> joint positions) is required for environments without a safety_spec")
+            q_from_obs = spec.q_from_obs
+        if not callable(q_from_obs):
+            raise ValueError("q_from_obs must be callable obs -> q")
+        self._q_from_obs = q_from_obs
+
+        delay = cfg.delay
+        if delay is None:
+            delay = float(getattr(spec, "action_delay", 0.0)) if spec is not None else 0.0
+            cfg = cfg.replace(delay=delay)
+        self.config = cfg
+        self.omega = cfg.omega_for(n)
+        beta = cfg.beta
+
+        if delay > 0:
+            self.observer = PredictiveESO(self.omega, beta, self.dt, delay, discretization=cfg.discretization,
+                                          robot_model=robot_model)
+        else:
+            self.observer = ESO(self.omega, beta, self.dt, discretization=cfg.discretization,
+                                robot_model=robot_model)
+
+        self.barrier = SphereBarrier(self.centers, self.radii, cfg.k1, cfg.k2)
+        self.qp = SafetyQP(n, len(self.radii), -tau, tau, solver=cfg.solver, fast_path=cfg.fast_path,
+                           slack_weight=cfg.slack_weight)
+        self._horizon_steps = max(2, int(round(horizon_s / self.dt)) + 1)
+        self._rho = self._lipschitz()
+        self._beta1_omega = beta[0] * self.omega
+        self._beta2_omega2 = beta[1] * self.omega**2
+        self._beta1sq_omega2 = beta[0] ** 2 * self.omega**2
+        self._margins: MarginTable | None = None
+
+        if cfg.observe_estimates:
+            if not isinstance(env.observation_space, gym.spaces.Box):
+                raise ValueError("observe_estimates=True needs a Box observation space")
+            low = np.concatenate([env.observation_space.low.reshape(-1), np.full(2 * n, -np.inf)])
+            high = np.concatenate([env.observation_space.high.reshape(-1), np.full(2 * n, np.inf)])
+            self.observation_space = gym.spaces.Box(low, high, dtype=env.observation_space.dtype)
+
+        # Per-episode state (cleared in reset).
+        self._k = 0
+        self._q_k: np.ndarray | None = None
+        self._q_hold: np.ndarray | None = None
+        self._phase = "start"
+
+    # ------------------------------------------------------------------ configuration
+    @staticmethod
+    def _resolve_config(config: Any, overrides: dict[str, Any]) -> FilterConfig:
+        if config is None:
+            cfg = FilterConfig()
+        elif isinstance(config, FilterConfig):
+            cfg = config
+        elif isinstance(config, dict):
+            cfg = FilterConfig.from_dict(config)
+        elif isinstance(config, str) or hasattr(config, "__fspath__"):
+            cfg = FilterConfig.from_yaml(config)
+        else:
+            raise ValueError(f"config must be a FilterConfig, a mapping or a YAML path, got {type(config).__name__}")
+        return cfg.replace(**overrides) if overrides else cfg
+
+    def _lipschitz(self) -> np.ndarray:
+        origins = self.model.joint_origins(np.zeros(self.n))
+        ee = self.model.ee_position(np.zeros(self.n))
+        return joint_lipschitz(origins, ee)
+
+    def _margin_table(self, z3_0: np.ndarray) -> MarginTable:
+        cfg, n, T = self.config, self.n, self._horizon_steps
+        if cfg.margin == "none":
+            return zero_margin_table(n)
+        eps0 = self.observer.initial_error_bound(cfg.delta)
+        if cfg.margin == "paper":
+            if cfg.delay and cfg.delay > 0:
+                bound = PESOBound(self.omega, cfg.beta, cfg.delta, cfg.delay, eps0=eps0,
+                                  torque_limits=self.torque_limits, mu1=cfg.mu1, mu2=cfg.mu2)
+            else:
+                bound = PaperBound(self.omega, cfg.beta, cfg.delta, eps0=eps0)
+            tab = bound.tabulate(self.dt, T)
+            return paper_margin_table(tab.gamma, tab.gamma_dot, tab.gamma_ddot, self.dt, n)
+        bound = SoundBound(self.omega, cfg.beta, cfg.delta, cfg.delta_d, eps0_bar=eps0)
+        tab = bound.tabulate(self.dt, T)
+        return sound_margin_table(tab.position, tab.velocity, self._rho, self.dt)
+
+    # ------------------------------------------------------------------ Gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        q0 = self._extract_q(obs)
+        if self.config.z3_init == "gravity":
+            self.observer.reset(q0, z3_init="gravity")
+        else:
+            self.observer.reset(q0)
+        self._margins = self._margin_table(self.observer.z_hat[2])
+        self._k = 0
+        self._q_k = q0
+        self._q_hold = q0.copy()
+        self._phase = "start" if self.config.start != "relaxed" else "active"
+        zeros = np.zeros(self.n)
+        info = dict(info)
+        info["safety_filter"] = self._diag(zeros, zeros, None, "reset", 0.0)
+        return self._observation(obs), info
+
+    def step(self, action: Any):
+        if self._q_k is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        u_nom = self._check_action(action)
+        cfg = self.config
+        z = self.observer.z_hat
+        z1, z2, z3 = z[0], z[1], z[2]
+        z1_err = self._q_k - z1
+        a = z2 + self._beta1_omega * z1_err
+        terms = self.model.compute(z1, a)
+
+        m, m_dot, m_ddot, vel_bound = self._margins.at(self._k)
+        if cfg.margin == "sound":
+            acc_drift = z3 + (self._beta2_omega2 - self._beta1sq_omega2) * z1_err
+        else:
+            acc_drift = z3 + self._beta2_omega2 * z1_err
+        rows = self.barrier.rows(terms.p, terms.J, terms.JMinv, terms.Jdot_v, a, acc_drift, m, m_dot, m_ddot)
+        if cfg.margin == "sound":
+            e = terms.p[None, :] - self.centers
+            rows.b += velocity_error_robustness(e, terms.J, cfg.beta[0], self.omega, vel_bound)
+
+        if self._phase == "start":
+            if np.all(rows.h_hat > 0.0) and np.all(rows.psi1 >= 0.0):
+                self._phase = "active"
+            elif self._k * self.dt >= cfg.max_hold_time:
+                self._phase = "active"
+                self._hold_expired = True
+
+        t0 = time.perf_counter()
+        brake = self._brake(terms, z1, z2)
+        if u_nom is None:
+            u, status = brake, "invalid_input"
+        elif self._phase == "start":
+            if cfg.start == "hold":
+                u, status = self._hold(terms, z1, z2), "hold"
+            else:
+                u, status = np.clip(u_nom, -self.torque_limits, self.torque_limits), "pass"
+        else:
+            res = self.qp.solve(u_nom, rows.A, rows.b, brake=brake)
+            u, status = res.u, res.status
+        solve_time = time.perf_counter() - t0
+
+        obs, reward, terminated, truncated, info = self.env.step(u)
+        q_next = self._extract_q(obs)
+        minv_u = None
+        if cfg.mass_matrix_at == "estimate":
+            minv_u = terms.solve(u)
+        self.observer.update(self._q_k, u, minv_u=minv_u)
+        self._q_k = q_next
+        self._k += 1
+
+        u_nom_report = u_nom if u_nom is not None else np.full(self.n, np.nan)
+        info["safety_filter"] = self._diag(u_nom_report, u, rows, status, solve_time, m)
+        return self._observation(obs), reward, terminated, truncated, info
+
+    # ------------------------------------------------------------------ helpers
+    def _extract_q(self, obs: Any) -> np.ndarray:
+        q = np.asarray(self._q_from_obs(obs), dtype=float).reshape(-1)
+        if q.shape != (self.n,):
+            raise ValueError(f"observation: joint positions must have shape ({self.n},), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            bad = np.flatnonzero(~np.isfinite(q)).tolist()
+            raise ValueError(f"observation: joint positions q[{bad}] are not finite")
+        return q
+
+    def _check_action(self, action: Any) -> np.ndarray | None:
+        """Return the action as (n,) float, or None when it is invalid and on_invalid_action='safe'."""
+        try:
+            u = np.asarray(action, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            u = None
+        problem = None
+        if u is None:
+            problem = f"action must be numeric, got {type(action).__name__}"
+        elif u.shape != (self.n,):
+            problem = f"action must have shape ({self.n},), got {np.shape(action)}"
+        elif not np.all(np.isfinite(u)):
+            problem = f"action has non-finite entries at {np.flatnonzero(~np.isfinite(u)).tolist()}"
+        if problem is None:
+            return u
+        if self.config.on_invalid_action == "raise":
+            raise ValueError(problem)
+        return None
+
+    def _brake(self, terms: Any, z1: np.ndarray, z2: np.ndarray) -> np.ndarray:
+        u = terms.G - terms.M @ (self.config.brake_gain * z2)
+        return np.clip(u, -self.torque_limits, self.torque_limits)
+
+    def _hold(self, terms: Any, z1: np.ndarray, z2: np.ndarray) -> np.ndarray:
+        kp = self.config.hold_gain
+        kd = 2.0 * math.sqrt(kp)
+        u = terms.G - terms.M @ (kp * (z1 - self._q_hold) + kd * z2)
+        return np.clip(u, -self.torque_limits, self.torque_limits)
+
+    def _observation(self, obs: Any) -> Any:
+        if not self.config.observe_estimates:
+            return obs
+        z = self.observer.z_hat
+        return np.concatenate([np.asarray(obs).reshape(-1), z[1], z[2]]).astype(self.observation_space.dtype)
+
+    def _diag(self, u_nom: np.ndarray, u: np.ndarray, rows: Any, status: str, solve_time: float,
+              margin: float | None = None) -> dict[str, Any]:
+        if margin is None:
+            margin = self._margins.at(self._k)[0] if self._margins is not None else 0.0
+        K = len(self.radii)
+        return {
+            "u_nom": np.array(u_nom, dtype=float),
+            "u_safe": np.array(u, dtype=float),
+            "intervened": bool(np.max(np.abs(u - u_nom)) > 1e-9) if np.all(np.isfinite(u_nom)) else True,
+            "h_hat": rows.h_hat.copy() if rows is not None else np.full(K, np.nan),
+            "psi1": rows.psi1.copy() if rows is not None else np.full(K, np.nan),
+            "gamma": float(margin),
+            "qp_status": status,
+            "solve_time_s": float(solve_time),
+            "z_hat": self.observer.z_hat.copy(),
+            "phase": self._phase,
+            "t": self._k * self.dt,
+        }
