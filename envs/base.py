@@ -1,0 +1,463 @@
+"""Shared machinery of the Panda environments: torque-controlled MuJoCo Panda at 1 kHz.
+
+Dynamics (paper eq. 7 / eq. 9): ``M(q) q'' + C(q, q') q' + G(q) + f_dis(t) = u(t - l_p)``,
+realised in MuJoCo as ``ctrl = u`` (motor actuators with gear 1) and ``qfrc_applied = -f_dis``.
+One environment step is exactly one simulator step of ``dt`` = the MJCF timestep (0.001 s).
+
+Subclasses define the task: observation layout, reward, extra info, task reset.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from .disturbance import Disturbance, make_disturbance
+from .spec import (
+    MODEL_PATH,
+    PANDA_Q0,
+    PANDA_QD_MAX,
+    PANDA_QDD_MAX,
+    PANDA_TORQUE_LIMITS,
+    PAPER_DISTURBANCE,
+    Obstacle,
+    SafetySpec,
+)
+
+__all__ = ["PandaBaseEnv", "DEFAULT_DISTURBANCE"]
+
+#: Sentinel-free default: the paper's constant f_dis.
+DEFAULT_DISTURBANCE = PAPER_DISTURBANCE
+
+_EE_SITE = "ee"
+_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
+_ACTUATORS = tuple(f"motor{i}" for i in range(1, 8))
+
+
+def _finite_float(value: Any, name: str, *, minimum: float | None = None, strict: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a number, got {value!r}") from exc
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x}")
+    if minimum is not None and (x < minimum or (strict and x == minimum)):
+        op = ">" if strict else ">="
+        raise ValueError(f"{name} must be {op} {minimum}, got {x}")
+    return x
+
+
+def _vector_arg(value: Any, n: int, name: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a length-{n} vector of numbers, got {value!r}") from exc
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+def parse_obstacles(center: Any, radius: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Validate obstacle_center ((3,) or (K, 3)) and obstacle_radius (scalar or (K,)), m."""
+    try:
+        c = np.asarray(center, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"obstacle_center must be numbers of shape (3,) or (K, 3), got {center!r}") from exc
+    if c.ndim == 1:
+        c = c[None, :]
+    if c.ndim != 2 or c.shape[1] != 3 or c.shape[0] < 1:
+        raise ValueError(f"obstacle_center must have shape (3,) or (K, 3) with K >= 1, got {np.shape(center)}")
+    if not np.all(np.isfinite(c)):
+        raise ValueError(f"obstacle_center must be finite, got {c.tolist()}")
+    try:
+        r = np.asarray(radius, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"obstacle_radius must be a number or a (K,) vector, got {radius!r}") from exc
+    if r.ndim == 0:
+        r = np.full(c.shape[0], float(r))
+    if r.shape != (c.shape[0],):
+        raise ValueError(
+            f"obstacle_radius must be a scalar or have shape ({c.shape[0]},) to match obstacle_center, got {r.shape}"
+        )
+    if not np.all(np.isfinite(r)) or np.any(r <= 0):
+        raise ValueError(f"obstacle_radius must be finite and > 0, got {r.tolist()}")
+    return c.copy(), r.copy()
+
+
+class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Base class of the torque-controlled Panda environments (not registered itself).
+
+    ## Arguments (shared by every Panda environment)
+
+    | argument | default | meaning |
+    |---|---|---|
+    | `disturbance` | the paper's f_dis = [6,6,6,6,2,2,2] N*m | f_dis(t) of eq. 7; any form of `make_disturbance` (None, scalar, (n,) vector, dict spec, callable, `Disturbance`) |
+    | `disturbance_ramp` | 0.25 s | f_dis is multiplied by a quintic smoothstep over this time (0 = a step at t = 0); a step trips the joint-7 acceleration reflex at t = 0 for any controller |
+    | `action_delay` | 0.0 s | input delay l_p of eq. 9: the torque applied over [t, t + dt) is the action submitted at t - l_p, zero before; must be a multiple of dt (1e-9 s tolerance) |
+    | `obstacle_center` | task default | (3,) or (K, 3) sphere centres, m, base frame |
+    | `obstacle_radius` | task default | scalar or (K,), m, > 0 |
+    | `observation_noise` | 0.0 rad | std of i.i.d. Gaussian noise on measured joint positions (seeded by `reset(seed=...)`) |
+    | `torque_limits` | Franka [87]*4 + [12]*3 N*m | action box; actions beyond it are clipped (saturation) |
+    | `reflexes` | True | emulate Franka's reflex stop: terminate when a joint exceeds q''max, q'max or its position range |
+    | `reflex_penalty` | 0.1 | a reflex stop also costs ``remaining_steps * (reflex_penalty - r)`` (r = that step's reward) so that stopping early never pays |
+    | `episode_duration` | task default | s; truncation after ``round(episode_duration / dt)`` steps |
+    | `render_mode` | None | None or "rgb_array" (headless with MUJOCO_GL=egl) |
+    | `width`, `height` | 480, 360 | rendered image size, pixels |
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 1000}
+
+    #: Observation/info describe the state *after* the step; subclasses set these.
+    _default_obstacle_center: np.ndarray
+    _default_obstacle_radius: float
+    _default_episode_duration: float
+
+    def __init__(
+        self,
+        *,
+        disturbance: Any = DEFAULT_DISTURBANCE,
+        disturbance_ramp: float = 0.25,
+        action_delay: float = 0.0,
+        obstacle_center: Any = None,
+        obstacle_radius: Any = None,
+        observation_noise: float = 0.0,
+        torque_limits: Any = None,
+        reflexes: bool = True,
+        reflex_penalty: float = 0.1,
+        episode_duration: float | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+    ) -> None:
+        self.model = mujoco.MjModel.from_xml_path(MODEL_PATH)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.dt: float = float(m.opt.timestep)
+        self.n_joints: int = len(_JOINTS)
+        n = self.n_joints
+
+        # --- resolve every id / address once; step() only touches views ---------------------
+        self._site_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, _EE_SITE)
+        jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in _JOINTS]
+        aids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in _ACTUATORS]
+        if self._site_id < 0 or min(jids) < 0 or min(aids) < 0:
+            raise RuntimeError(f"{MODEL_PATH} lacks the site/joints/actuators the environment needs")
+        qadr = np.array([m.jnt_qposadr[j] for j in jids])
+        dadr = np.array([m.jnt_dofadr[j] for j in jids])
+        # Contiguous addresses let step() use slice views (no fancy-index copies).
+        if not (np.all(np.diff(qadr) == 1) and np.all(np.diff(dadr) == 1) and aids == list(range(aids[0], aids[0] + n))):
+            raise RuntimeError("joint / actuator addresses of the Panda model are not contiguous")
+        qs = slice(int(qadr[0]), int(qadr[0]) + n)
+        ds = slice(int(dadr[0]), int(dadr[0]) + n)
+        cs = slice(aids[0], aids[0] + n)
+        d = self.data
+        self._qpos = d.qpos[qs]
+        self._qvel = d.qvel[ds]
+        self._qacc = d.qacc[ds]
+        self._ctrl = d.ctrl[cs]
+        self._qfrc_applied = d.qfrc_applied[ds]
+        self._ee = d.site_xpos[self._site_id]
+        self._q_min = m.jnt_range[jids, 0].copy()
+        self._q_max = m.jnt_range[jids, 1].copy()
+
+        # --- arguments ------------------------------------------------------------------------
+        if torque_limits is None:
+            torque_limits = PANDA_TORQUE_LIMITS
+        tl = _vector_arg(torque_limits, n, "torque_limits")
+        if np.any(tl <= 0):
+            raise ValueError(f"torque_limits must be > 0, got {tl.tolist()}")
+        self._torque_limits = tl
+        self._neg_torque_limits = -tl
+        # MuJoCo must not clamp differently from the env (users may raise the limits).
+        m.actuator_ctrlrange[cs, 0] = -tl
+        m.actuator_ctrlrange[cs, 1] = tl
+
+        delay = _finite_float(action_delay, "action_delay", minimum=0.0)
+        steps = int(round(delay / self.dt))
+        if abs(steps * self.dt - delay) > 1e-9:
+            raise ValueError(
+                f"action_delay must be a multiple of dt = {self.dt} s (within 1e-9 s), got {delay}"
+            )
+        self.action_delay: float = delay
+        self.action_delay_steps: int = steps
+        self._delay_buf = np.zeros((max(steps, 1), n))
+
+        self.disturbance_ramp = _finite_float(disturbance_ramp, "disturbance_ramp", minimum=0.0)
+        self._disturbance: Disturbance = make_disturbance(disturbance, n, self.dt, self.disturbance_ramp)
+
+        self._obstacles_explicit = obstacle_center is not None
+        if obstacle_center is None:
+            obstacle_center = self._default_obstacle_center
+        if obstacle_radius is None:
+            obstacle_radius = self._default_obstacle_radius
+        self._set_obstacles(*parse_obstacles(obstacle_center, obstacle_radius))
+
+        self.observation_noise = _finite_float(observation_noise, "observation_noise", minimum=0.0)
+        if not isinstance(reflexes, (bool, np.bool_)):
+            raise ValueError(f"reflexes must be a bool, got {reflexes!r}")
+        self.reflexes = bool(reflexes)
+        self.reflex_penalty = _finite_float(reflex_penalty, "reflex_penalty", minimum=0.0)
+        self._qd_max = PANDA_QD_MAX.copy()
+        self._qdd_max = PANDA_QDD_MAX.copy()
+        self._inv_qd_max = 1.0 / self._qd_max
+        self._inv_qdd_max = 1.0 / self._qdd_max
+        self._q_mid = 0.5 * (self._q_min + self._q_max)
+        self._inv_q_half = 2.0 / (self._q_max - self._q_min)
+        self._chk = np.empty(3 * n)
+
+        if episode_duration is None:
+            episode_duration = self._default_episode_duration
+        episode_duration = _finite_float(episode_duration, "episode_duration", minimum=0.0, strict=True)
+        self.max_episode_steps: int = max(1, int(round(episode_duration / self.dt)))
+        self.episode_duration = self.max_episode_steps * self.dt
+
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+        for name, val in (("width", width), ("height", height)):
+            if not isinstance(val, (int, np.integer)) or val <= 0:
+                raise ValueError(f"{name} must be a positive int, got {val!r}")
+        self.width, self.height = int(width), int(height)
+        m.vis.global_.offwidth = max(m.vis.global_.offwidth, self.width)
+        m.vis.global_.offheight = max(m.vis.global_.offheight, self.height)
+        self._renderer: mujoco.Renderer | None = None
+        self._camera = mujoco.MjvCamera()
+        self._camera.lookat[:] = (0.3, 0.0, 0.45)
+        self._camera.distance = 1.6
+        self._camera.azimuth = 135.0
+        self._camera.elevation = -20.0
+
+        self.action_space = spaces.Box(low=-tl, high=tl, shape=(n,), dtype=np.float64)
+
+        self.q0 = PANDA_Q0.copy()
+        self._k = 0
+        self._u = np.zeros(n)
+        self.safety_spec: SafetySpec = self._make_spec()
+
+    # ------------------------------------------------------------------ task hooks (override)
+    def _task_reset(self, options: dict[str, Any] | None) -> None:
+        """Choose the episode's task (goal, obstacles, ...) from self.np_random / options."""
+
+    def _get_obs(self, q_meas: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _reward(self, u_applied: np.ndarray) -> float:
+        raise NotImplementedError
+
+    def _task_info(self, info: dict[str, Any]) -> None:
+        """Add task-specific, cheap entries to info (called on reset and every step)."""
+
+    def _obs_layout(self) -> dict[str, slice]:
+        return {"q": slice(0, self.n_joints)}
+
+    # ------------------------------------------------------------------ helpers
+    def _set_obstacles(self, centers: np.ndarray, radii: np.ndarray) -> None:
+        self._obst_c = centers
+        self._obst_r = radii
+        self._obst_r2 = radii**2
+        self._single_obstacle = centers.shape[0] == 1
+        self._c0 = centers[0]
+        self._r2_0 = float(self._obst_r2[0])
+
+    def _make_spec(self) -> SafetySpec:
+        return SafetySpec(
+            model_path=MODEL_PATH,
+            ee_frame=_EE_SITE,
+            n_joints=self.n_joints,
+            torque_limits=self._torque_limits,
+            dt=self.dt,
+            action_delay=self.action_delay,
+            action_delay_steps=self.action_delay_steps,
+            obstacles=tuple(Obstacle(c, r) for c, r in zip(self._obst_c, self._obst_r)),
+            joint_position_slice=slice(0, self.n_joints),
+            q_min=self._q_min,
+            q_max=self._q_max,
+            qd_max=self._qd_max,
+            qdd_max=self._qdd_max,
+            reflexes=self.reflexes,
+            observation_noise=self.observation_noise,
+            obs_layout=self._obs_layout(),
+        )
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        return self._torque_limits.copy()
+
+    @property
+    def obstacle_centers(self) -> np.ndarray:
+        return self._obst_c.copy()
+
+    @property
+    def obstacle_radii(self) -> np.ndarray:
+        return self._obst_r.copy()
+
+    @property
+    def t(self) -> float:
+        """Simulated time of the current state, s."""
+        return self._k * self.dt
+
+    def h_true(self) -> float:
+        """min over obstacles of ||p(q) - c||^2 - r^2 at the simulator's true state."""
+        if self._single_obstacle:
+            e = self._ee - self._c0
+            return float(e.dot(e)) - self._r2_0
+        e = self._ee - self._obst_c
+        return float(np.min(np.einsum("ij,ij->i", e, e) - self._obst_r2))
+
+    def _measure(self) -> np.ndarray:
+        q = self._qpos.copy()
+        if self.observation_noise > 0.0:
+            q += self.observation_noise * self.np_random.standard_normal(self.n_joints)
+        return q
+
+    def _info(self, applied: np.ndarray, clipped: bool, f_dis: np.ndarray) -> dict[str, Any]:
+        h = self.h_true()
+        info: dict[str, Any] = {
+            "cost": 1.0 if h < 0.0 else 0.0,
+            "h_true": h,
+            "t": self._k * self.dt,
+            "applied_torque": applied.copy(),
+            "action_clipped": clipped,
+            "f_dis": f_dis.copy(),
+            "ee_pos_true": self._ee.copy(),
+            "q_true": self._qpos.copy(),
+            "qd_true": self._qvel.copy(),
+        }
+        self._task_info(info)
+        return info
+
+    def _reflex(self) -> str | None:
+        """Reason of a Franka-style reflex stop at the current state, or None."""
+        # All three limits are |x - centre| * scale <= 1: one fused buffer, one max() per step.
+        chk = self._chk
+        n = self.n_joints
+        a, v, p = chk[:n], chk[n : 2 * n], chk[2 * n :]
+        np.abs(self._qacc, out=a)
+        a *= self._inv_qdd_max
+        np.abs(self._qvel, out=v)
+        v *= self._inv_qd_max
+        np.subtract(self._qpos, self._q_mid, out=p)
+        np.abs(p, out=p)
+        p *= self._inv_q_half
+        if chk.max() <= 1.0:  # NaN makes max() NaN and the test False
+            return None
+        acc, vel, pos = self._qacc, self._qvel, self._qpos
+        for i in range(n):
+            j = i + 1
+            if not abs(acc[i]) <= self._qdd_max[i]:
+                return f"joint {j} acceleration {abs(acc[i]):.1f} > {self._qdd_max[i]:.1f} rad/s^2"
+            if not abs(vel[i]) <= self._qd_max[i]:
+                return f"joint {j} velocity {abs(vel[i]):.3f} > {self._qd_max[i]:.3f} rad/s"
+            if not pos[i] >= self._q_min[i]:
+                return f"joint {j} position {pos[i]:.4f} < {self._q_min[i]:.4f} rad (range limit)"
+            if not pos[i] <= self._q_max[i]:
+                return f"joint {j} position {pos[i]:.4f} > {self._q_max[i]:.4f} rad (range limit)"
+        return None  # rounding of the scaled test at exactly the limit
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        self._k = 0
+        self._delay_buf[:] = 0.0
+        self._disturbance.reset(self.np_random)
+        self._task_reset(options)  # may set self.q0 / obstacles
+        self._qpos[:] = self.q0
+        self._qvel[:] = 0.0
+        # mj_step1 at the new state makes positions (site_xpos) current; step() keeps that
+        # invariant by running step2 (integrate) then step1 (kinematics at the new state).
+        mujoco.mj_step1(m, d)
+        zeros = np.zeros(self.n_joints)
+        # Nothing has acted yet: applied torque and f_dis describe the step that led here.
+        info = self._info(zeros, False, zeros)
+        info["reflex"] = None
+        return self._get_obs(self._measure()), info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self._u.shape:
+            raise ValueError(f"action must have shape ({self.n_joints},) (joint torques, N*m), got {a.shape}")
+        # a.a is finite iff every entry is finite (barring overflow above 1e154): one cheap test.
+        if not math.isfinite(a.dot(a)) and not np.all(np.isfinite(a)):
+            bad = np.flatnonzero(~np.isfinite(a)).tolist()
+            raise ValueError(f"action must be finite (NaN/inf at joint indices {bad})")
+        u = self._u
+        np.minimum(a, self._torque_limits, out=u)
+        np.maximum(u, self._neg_torque_limits, out=u)
+        clipped = u.tobytes() != a.tobytes()
+
+        if self.action_delay_steps:
+            slot = self._delay_buf[self._k % self.action_delay_steps]
+            self._ctrl[:] = slot
+            slot[:] = u
+        else:
+            self._ctrl[:] = u
+
+        f = self._disturbance(self._k * self.dt)
+        np.negative(f, out=self._qfrc_applied)
+
+        m, d = self.model, self.data
+        mujoco.mj_step2(m, d)  # acceleration at (q_k, qd_k), then integrate to k+1
+        self._k += 1
+        reflex = self._reflex() if self.reflexes else None  # qacc = acceleration over the step
+        mujoco.mj_step1(m, d)  # kinematics at the new state: site_xpos is current again
+
+        obs = self._get_obs(self._measure())
+        applied = self._ctrl
+        reward = self._reward(applied)
+        terminated = reflex is not None
+        if terminated:
+            remaining = self.max_episode_steps - self._k
+            reward -= remaining * (self.reflex_penalty - reward)
+        truncated = (not terminated) and self._k >= self.max_episode_steps
+        info = self._info(applied, clipped, f)
+        info["reflex"] = reflex
+        return obs, float(reward), terminated, truncated, info
+
+    # ------------------------------------------------------------------ rendering
+    def _scene_markers(self) -> list[tuple[np.ndarray, float, tuple[float, float, float, float]]]:
+        """(position, radius, rgba) spheres drawn on top of the model; subclasses may add."""
+        return [(c, float(r), (0.9, 0.1, 0.1, 0.6)) for c, r in zip(self._obst_c, self._obst_r)]
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+        r = self._renderer
+        r.update_scene(self.data, camera=self._camera)
+        scene = r.scene
+        eye = np.eye(3).ravel()
+        # Obstacles are virtual (not in the MJCF, so the dynamics stay the paper's): draw them.
+        for pos, radius, rgba in self._scene_markers():
+            if scene.ngeom >= scene.maxgeom:
+                break
+            mujoco.mjv_initGeom(
+                scene.geoms[scene.ngeom],
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                np.array([radius, 0.0, 0.0]),
+                np.asarray(pos, dtype=np.float64),
+                eye,
+                np.asarray(rgba, dtype=np.float32),
+            )
+            scene.ngeom += 1
+        return r.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()
