@@ -1,0 +1,416 @@
+"""Gymnasium wrappers that let an RL agent act through the ESO-CBF safety filter.
+
+The filter (`esocbf_gym.ESOCBFSafetyFilter`) works on joint torques (N·m) at the simulator rate
+(1 kHz on the project's Panda envs). A policy usually wants a normalised action in [−1, 1], a lower
+control rate and, for reaching, joint targets rather than raw torques. The stack used by
+`esocbf-gym train` is, from the agent inwards::
+
+    RescaleAction(−1, 1) → ActionRepeat(repeat) → JointTargetPD → ESOCBFSafetyFilter → env
+
+* `gymnasium.wrappers.RescaleAction` maps the agent's [−1, 1] box onto the inner action space;
+* `ActionRepeat` holds one agent action for `repeat` simulator steps (repeat 20 at dt = 1 ms is a
+  50 Hz policy) and aggregates rewards, costs and the filter's diagnostics over the substeps;
+* `JointTargetPD` (optional) turns a joint target into a torque *inside* the repeat, i.e. at 1 kHz,
+  with a finite-difference velocity estimate and the controller-side gravity model, so that the
+  filter below still sees (and corrects) torques;
+* the filter re-solves its QP on every 1 ms substep.
+
+`SafetyEpisodeStats` (outermost, or anywhere above `ActionRepeat`) sums the per-step quantities into
+one record per episode (`info["safety_episode"]` on the final step); the training CSV and the
+`compare` evaluation both read that record, so they count the same things.
+
+All wrappers are thin: they keep only per-episode state, cleared in `reset`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+__all__ = [
+    "QP_STATUS_RANK",
+    "worst_qp_status",
+    "ActionRepeat",
+    "JointTargetPD",
+    "SafetyEpisodeStats",
+]
+
+#: Severity order of the filter's `qp_status` values (higher is worse). Statuses not listed rank
+#: above all of these: an unknown status is treated as the most severe rather than hidden.
+QP_STATUS_RANK: dict[str, int] = {
+    "reset": 0,
+    "unconstrained": 1,
+    "fast_path": 2,
+    "optimal": 3,
+    "pass": 4,
+    "hold": 5,
+    "relaxed": 6,
+    "invalid_input": 7,
+    "fallback_brake": 8,
+}
+
+#: Statuses that mean the exact QP was not solved (same set as `esocbf_gym.evaluation`).
+FALLBACK_STATUSES = ("relaxed", "fallback_brake", "invalid_input")
+
+
+def worst_qp_status(statuses: Sequence[str]) -> str:
+    """The most severe status of `statuses` according to `QP_STATUS_RANK` ("" if empty)."""
+    worst, rank = "", -1
+    for s in statuses:
+        r = QP_STATUS_RANK.get(s, len(QP_STATUS_RANK))
+        if r > rank:
+            worst, rank = s, r
+    return worst
+
+
+def _box(space: gym.Space, name: str) -> gym.spaces.Box:
+    if not isinstance(space, gym.spaces.Box):
+        raise ValueError(f"{name} needs a Box action space, got {type(space).__name__}")
+    return space
+
+
+# ---------------------------------------------------------------------------------------------
+class ActionRepeat(gym.Wrapper):
+    """Repeat each action for `repeat` inner steps and aggregate what happened.
+
+    With the project's envs (dt = 1 ms) ``repeat=20`` makes the agent act at 50 Hz while the
+    filter underneath re-solves on every 1 ms substep. The loop stops early when a substep
+    terminates or truncates.
+
+    Aggregation of the substeps' outputs
+    ------------------------------------
+    | output | aggregated as |
+    |---|---|
+    | reward | sum |
+    | terminated / truncated | of the last substep taken |
+    | observation, other info keys | of the last substep |
+    | info["cost"] | 1.0 if any substep had cost > 0, else 0.0 |
+    | info["cost_sum"] | sum of the substeps' costs (cost·substep, unitless count for 0/1 costs) |
+    | info["violation_steps"] | number of substeps with cost > 0 |
+    | info["substeps"] | number of inner steps taken (≤ repeat) |
+    | info["safety_filter"] | last substep's dict (h_hat, psi1, z_hat, u_safe, …), plus the fields below |
+
+    Filter fields replaced or added (only if the inner env reports ``info["safety_filter"]``):
+    ``intervened`` (any substep, bool), ``interventions`` (substeps with an intervention),
+    ``fallback_steps`` (substeps with relaxed / brake / invalid-input status), ``start_steps``
+    (substeps in the start phase), ``qp_status`` (worst by `QP_STATUS_RANK`), ``qp_status_last``,
+    ``solve_time_s`` (max over substeps, s), ``solve_time_s_sum`` (s).
+    """
+
+    def __init__(self, env: gym.Env, repeat: int) -> None:
+        super().__init__(env)
+        if isinstance(repeat, bool) or not isinstance(repeat, (int, np.integer)) or repeat < 1:
+            raise ValueError(f"repeat must be an integer >= 1, got {repeat!r}")
+        self.repeat = int(repeat)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, action: Any):
+        total_reward = 0.0
+        cost_sum = 0.0
+        violation_steps = 0
+        interventions = fallback = start = 0
+        statuses: list[str] = []
+        solve_max = solve_sum = 0.0
+        have_filter = False
+        terminated = truncated = False
+        obs: Any = None
+        info: dict[str, Any] = {}
+        k = 0
+        for k in range(1, self.repeat + 1):
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            total_reward += float(reward)
+            c = float(info.get("cost", 0.0))
+            cost_sum += c
+            violation_steps += int(c > 0.0)
+            sf = info.get("safety_filter")
+            if sf is not None:
+                have_filter = True
+                interventions += int(bool(sf.get("intervened", False)))
+                status = str(sf.get("qp_status", ""))
+                statuses.append(status)
+                fallback += int(status in FALLBACK_STATUSES)
+                start += int(sf.get("phase") == "start")
+                t = float(sf.get("solve_time_s", 0.0))
+                solve_max = max(solve_max, t)
+                solve_sum += t
+            if terminated or truncated:
+                break
+        info = dict(info)
+        info["cost"] = 1.0 if violation_steps > 0 else 0.0
+        info["cost_sum"] = cost_sum
+        info["violation_steps"] = violation_steps
+        info["substeps"] = k
+        if have_filter:
+            sf = dict(info["safety_filter"])
+            sf["qp_status_last"] = sf.get("qp_status", "")
+            sf.update(
+                intervened=interventions > 0,
+                interventions=interventions,
+                fallback_steps=fallback,
+                start_steps=start,
+                qp_status=worst_qp_status(statuses),
+                solve_time_s=solve_max,
+                solve_time_s_sum=solve_sum,
+            )
+            info["safety_filter"] = sf
+        return obs, total_reward, terminated, truncated, info
+
+
+# ---------------------------------------------------------------------------------------------
+class JointTargetPD(gym.Wrapper):
+    """Joint-target action → computed-torque PD, evaluated at the inner (1 kHz) rate.
+
+    The action is a joint target q_target (rad). Inside, every simulator step:
+
+    1. a setpoint generator moves (q_sp, q̇_sp, q̈_sp) towards q_target as a critically damped
+       second-order filter of bandwidth `target_bandwidth` (rad/s), with q̈_sp clipped to
+       `max_accel`·q̈_max and q̇_sp to `max_speed`·q̇_max of the spec — the Panda's reflexes stop
+       the episode above q̈_max (as low as 7.5 rad/s²), so a step in the target must not become a
+       step in torque;
+    2. u = G(q) + M(q) (q̈_sp + K_p ∘ (q_sp − q) + K_d ∘ (q̇_sp − q̇_est)), clipped to the torque
+       box (N·m). Mapping the PD through M(q) decouples the joints: with a diagonal PD the
+       shoulder torques alone push the light wrist joints past their acceleration reflex.
+
+    q is the *measured* joint position (rad, ``safety_spec.q_from_obs``); G(q) (N·m) and M(q)
+    (kg·m²) come from the controller-side Pinocchio model
+    (`esocbf_gym.robot_model.PinocchioRobotModel(spec.model_path, spec.ee_frame)`), never from
+    the simulator; q̇_est (rad/s) is not the simulator's velocity either: a finite difference of
+    consecutive measured q, low-pass filtered with time constant `velocity_tau` (s), or with
+    ``velocity="eso"`` the filter's ẑ2 (``info["safety_filter"]["z_hat"][1]``, which needs the
+    filter inside this wrapper).
+
+    Gains are in acceleration units: K_p = ω² (1/s²), K_d = 2ω (1/s), a critically damped loop
+    per joint with `bandwidth` ω (rad/s; the wrist's high values reject the env's default
+    disturbance). Explicit `kp` (1/s²) / `kd` (1/s) override them.
+
+    Parameters
+    ----------
+    target : "offset" (default): the action is an offset (rad) from the episode's initial
+        measured posture q(0), in ±`offset_range`; "absolute": the posture itself, in the spec's
+        joint range [q_min, q_max].
+
+    Adds ``info["joint_pd"] = {"target", "setpoint" (rad), "torque" (N·m), "qd_est" (rad/s)}``.
+    """
+
+    #: PD bandwidths for the Panda (rad/s), the same split as `PIDController.from_env`.
+    PANDA_BANDWIDTH = (20.0, 20.0, 20.0, 20.0, 40.0, 40.0, 60.0)
+
+    def __init__(
+        self,
+        env: gym.Env,
+        kp: float | Sequence[float] | None = None,
+        kd: float | Sequence[float] | None = None,
+        *,
+        bandwidth: float | Sequence[float] = PANDA_BANDWIDTH,
+        target: str = "offset",
+        offset_range: float | Sequence[float] = 0.5,
+        target_bandwidth: float = 6.0,
+        max_accel: float = 0.3,
+        max_speed: float = 0.5,
+        velocity: str = "fd",
+        velocity_tau: float = 0.003,
+        gravity: bool = True,
+    ) -> None:
+        super().__init__(env)
+        spec = getattr(env.unwrapped, "safety_spec", None)
+        if spec is None:
+            raise ValueError("JointTargetPD needs env.unwrapped.safety_spec (model file, dt, q slice, limits)")
+        self._spec = spec
+        n = int(spec.n_joints)
+        self.n = n
+        inner = _box(env.action_space, "JointTargetPD")
+        if inner.shape != (n,):
+            raise ValueError(f"inner action space must have shape ({n},), got {inner.shape}")
+        self.torque_low = np.asarray(inner.low, dtype=np.float64)
+        self.torque_high = np.asarray(inner.high, dtype=np.float64)
+        if target not in ("offset", "absolute"):
+            raise ValueError(f"target must be 'offset' or 'absolute', got {target!r}")
+        if velocity not in ("fd", "eso"):
+            raise ValueError(f"velocity must be 'fd' or 'eso', got {velocity!r}")
+        for name, val in (("velocity_tau", velocity_tau), ("target_bandwidth", target_bandwidth),
+                          ("max_accel", max_accel), ("max_speed", max_speed)):
+            if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {val!r}")
+        if target_bandwidth <= 0 or max_accel <= 0 or max_speed <= 0:
+            raise ValueError("target_bandwidth, max_accel and max_speed must be > 0")
+        self.target_mode = target
+        self.velocity_mode = velocity
+        self.dt = float(spec.dt)
+        # Discrete first-order low-pass: α = dt / (τ + dt) (α = 1: raw finite difference).
+        self._alpha = self.dt / (velocity_tau + self.dt)
+        self.target_bandwidth = float(target_bandwidth)
+        self.accel_limit = float(max_accel) * np.asarray(spec.qdd_max, dtype=np.float64)
+        self.speed_limit = float(max_speed) * np.asarray(spec.qd_max, dtype=np.float64)
+
+        from esocbf_gym.robot_model import PinocchioRobotModel
+
+        self._model = PinocchioRobotModel(spec.model_path, spec.ee_frame)
+        self.gravity = bool(gravity)
+        w = self._per_joint(bandwidth, "bandwidth")
+        self.kp = self._per_joint(kp, "kp") if kp is not None else w**2
+        self.kd = self._per_joint(kd, "kd") if kd is not None else 2.0 * w
+        if target == "offset":
+            r = self._per_joint(offset_range, "offset_range")
+            if np.any(r <= 0):
+                raise ValueError("offset_range must be > 0")
+            self.action_space = gym.spaces.Box(-r, r, dtype=np.float64)
+        else:
+            self.action_space = gym.spaces.Box(
+                np.asarray(spec.q_min, np.float64), np.asarray(spec.q_max, np.float64), dtype=np.float64
+            )
+        # Per-episode state (cleared in reset).
+        self._q: np.ndarray | None = None
+        self._q0: np.ndarray | None = None
+        self._qd = np.zeros(n)
+        self._sp = np.zeros(n)
+        self._sp_v = np.zeros(n)
+        self._eso_v: np.ndarray | None = None
+
+    def _per_joint(self, x: float | Sequence[float], name: str) -> np.ndarray:
+        a = np.asarray(x, dtype=np.float64).reshape(-1)
+        if a.size == 1:
+            a = np.full(self.n, float(a[0]))
+        if a.shape != (self.n,) or not np.all(np.isfinite(a)) or np.any(a < 0):
+            raise ValueError(f"{name} must be a scalar or {self.n} finite values >= 0, got {x!r}")
+        return a
+
+    def _measured_q(self, obs: Any) -> np.ndarray:
+        return np.asarray(self._spec.q_from_obs(obs), dtype=np.float64).reshape(self.n).copy()
+
+    @staticmethod
+    def _eso_velocity(info: dict[str, Any]) -> np.ndarray | None:
+        sf = info.get("safety_filter")
+        if sf is None or "z_hat" not in sf:
+            return None
+        return np.asarray(sf["z_hat"], dtype=np.float64)[1].copy()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        # PandaReach builds a new spec on every reset (new obstacles); q slice and dt stay.
+        self._spec = getattr(self.env.unwrapped, "safety_spec", self._spec)
+        self._q = self._measured_q(obs)
+        self._q0 = self._q.copy()
+        self._qd = np.zeros(self.n)
+        self._sp = self._q.copy()
+        self._sp_v = np.zeros(self.n)
+        self._eso_v = self._eso_velocity(info)
+        if self.velocity_mode == "eso" and self._eso_v is None:
+            raise ValueError("velocity='eso' needs an ESOCBFSafetyFilter inside JointTargetPD "
+                             "(info['safety_filter']['z_hat'] missing)")
+        return obs, info
+
+    def target_of(self, action: Any) -> np.ndarray:
+        """The joint target (rad, (n,)) an action stands for in the current episode."""
+        a = np.asarray(action, dtype=np.float64).reshape(self.n)
+        a = np.clip(a, self.action_space.low, self.action_space.high)
+        return self._q0 + a if self.target_mode == "offset" else a
+
+    def step(self, action: Any):
+        if self._q is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        q_target = self.target_of(action)
+        # Setpoint generator (semi-implicit Euler): bounded acceleration and speed.
+        w = self.target_bandwidth
+        sp_a = w * w * (q_target - self._sp) - 2.0 * w * self._sp_v
+        np.clip(sp_a, -self.accel_limit, self.accel_limit, out=sp_a)
+        self._sp_v = np.clip(self._sp_v + self.dt * sp_a, -self.speed_limit, self.speed_limit)
+        self._sp = self._sp + self.dt * self._sp_v
+        q = self._q
+        qd = self._eso_v if self.velocity_mode == "eso" else self._qd
+        acc = sp_a + self.kp * (self._sp - q) + self.kd * (self._sp_v - qd)
+        u = self._model.mass_matrix(q) @ acc
+        if self.gravity:
+            u += self._model.gravity(q)
+        u = np.clip(u, self.torque_low, self.torque_high)
+        obs, reward, terminated, truncated, info = self.env.step(u)
+        q_new = self._measured_q(obs)
+        fd = (q_new - q) / self.dt
+        self._qd = self._qd + self._alpha * (fd - self._qd)
+        self._q = q_new
+        if self.velocity_mode == "eso":
+            self._eso_v = self._eso_velocity(info)
+        info = dict(info)
+        info["joint_pd"] = {"target": q_target, "setpoint": self._sp.copy(), "torque": u,
+                            "qd_est": np.array(qd, dtype=np.float64)}
+        return obs, reward, terminated, truncated, info
+
+
+# ---------------------------------------------------------------------------------------------
+class SafetyEpisodeStats(gym.Wrapper):
+    """Accumulate one record per episode; put it in ``info["safety_episode"]`` on the last step.
+
+    Works above or without `ActionRepeat` (it reads ``cost_sum``/``violation_steps``/
+    ``interventions`` when present, else the per-step ``cost``/``intervened``).
+
+    | key | unit | meaning |
+    |---|---|---|
+    | return | – | sum of rewards |
+    | length | – | agent steps |
+    | sim_steps | – | simulator steps (substeps) |
+    | cost | – | sum of the simulator-step costs (for the 0/1 cost: substeps in violation) |
+    | cost_steps | – | agent steps whose aggregated cost was > 0 |
+    | violation | bool | any cost > 0 in the episode |
+    | success | bool | ``info["is_success"]`` of the last step |
+    | interventions | – | simulator steps where the filter changed the torque |
+    | fallback_steps | – | simulator steps with relaxed / brake / invalid-input status |
+    | max_solve_time_s | s | max QP solve time |
+    | min_h_true | m² | min over steps of ``info["h_true"]`` (true barrier value) |
+    | terminated | bool | the episode ended by termination (reflex, goal, …), not by time limit |
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self._ep: dict[str, Any] = {}
+
+    def _fresh(self) -> dict[str, Any]:
+        return {
+            "return": 0.0, "length": 0, "sim_steps": 0, "cost": 0.0, "cost_steps": 0,
+            "violation": False, "success": False, "interventions": 0, "fallback_steps": 0,
+            "max_solve_time_s": 0.0, "min_h_true": math.inf, "terminated": False,
+        }
+
+    def current_episode(self) -> dict[str, Any]:
+        """A copy of the running episode's record (for episodes cut short by the caller)."""
+        return dict(self._ep)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._ep = self._fresh()
+        if "h_true" in info:
+            self._ep["min_h_true"] = float(info["h_true"])
+        return obs, info
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        ep = self._ep
+        if not ep:
+            ep.update(self._fresh())
+        ep["return"] += float(reward)
+        ep["length"] += 1
+        ep["sim_steps"] += int(info.get("substeps", 1))
+        c = float(info.get("cost", 0.0))
+        ep["cost"] += float(info.get("cost_sum", c))
+        ep["cost_steps"] += int(c > 0.0)
+        ep["violation"] = bool(ep["violation"] or c > 0.0)
+        if "h_true" in info:
+            ep["min_h_true"] = min(ep["min_h_true"], float(info["h_true"]))
+        sf = info.get("safety_filter")
+        if sf is not None:
+            ep["interventions"] += int(sf.get("interventions", int(bool(sf.get("intervened", False)))))
+            if "fallback_steps" in sf:
+                ep["fallback_steps"] += int(sf["fallback_steps"])
+            else:
+                ep["fallback_steps"] += int(sf.get("qp_status") in FALLBACK_STATUSES)
+            ep["max_solve_time_s"] = max(ep["max_solve_time_s"], float(sf.get("solve_time_s", 0.0)))
+        if terminated or truncated:
+            ep["success"] = bool(info.get("is_success", False))
+            ep["terminated"] = bool(terminated)
+            info = dict(info)
+            info["safety_episode"] = dict(ep)
+        return obs, reward, terminated, truncated, info
