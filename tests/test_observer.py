@@ -94,7 +94,7 @@ def test_error_converges_and_matches_continuous_dynamics():
     for err in errs.values():
         late = np.abs(err[-200:]).max(axis=0)
         assert np.all(late[2] < 0.5 * np.abs(AMP))
-        assert np.all(late[0] < 5e-3) and np.all(late[1] < 2e-2)
+        assert np.all(late[0] < 5e-3) and np.all(late[1] < 1.5 * 3 * np.abs(AMP * NU) / OMEGA**2)
 
 
 def test_zoh_is_exact_for_held_inputs():
