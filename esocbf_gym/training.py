@@ -157,6 +157,8 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--eval-seed", type=int, default=10_000, help="seed of the first evaluation episode")
         parser.add_argument("--out", default=None, help="output folder (default: <parent of first run>/compare)")
         parser.add_argument("--no-pid", action="store_true", help="skip the PID baseline rows")
+        parser.add_argument("--pid-episodes", type=int, default=None,
+                            help="episodes of the PID baseline per deployment (default --episodes)")
         parser.add_argument("--pid-env", default="esocbf_gym/PandaObstacle-v0",
                             help="env of the PID baseline (default PandaObstacle-v0, the env it is built for)")
         parser.add_argument("--checkpoint", choices=("final", "latest"), default="final",
@@ -810,7 +812,9 @@ def compare(args: argparse.Namespace) -> dict[str, Any]:
 
     pid_note = ""
     if not args.no_pid:
-        pid_note = _pid_baseline(args, sorted(set(envs_seen)), seeds, groups, episodes)
+        k_pid = int(args.pid_episodes) if args.pid_episodes is not None else len(seeds)
+        pid_seeds = [args.eval_seed + i for i in range(k_pid)]
+        pid_note = _pid_baseline(args, sorted(set(envs_seen)), pid_seeds, groups, episodes)
 
     rows = []
     for (env_id, label, deploy), units in groups.items():
