@@ -143,15 +143,12 @@ def test_joint_target_pd_holds_and_tracks(reach_env_id):
     np.testing.assert_allclose(info["joint_pd"]["setpoint"], q0 + offset, atol=1e-3)
 
 
-def test_joint_target_pd_never_reads_true_velocity(reach_env_id, monkeypatch):
+def test_joint_target_pd_never_reads_true_velocity(reach_env_id):
     """The PD output must not change when the simulator's velocity info is corrupted."""
     runs = []
     for corrupt in (False, True):
         env = JointTargetPD(gym.make(reach_env_id))
         env.reset(seed=1)
-        if corrupt:
-            base = env.unwrapped
-            monkeypatch.setattr(base, "_qvel", base._qvel)  # same buffer; corrupt the *info* copy
         us = []
         for k in range(200):
             _, _, _, _, info = env.step(np.full(7, 0.1))
