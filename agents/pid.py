@@ -93,8 +93,9 @@ class PIDController:
         self.velocity_index = velocity_index
         # Integral clamp so that the integral term alone never exceeds the actuator range.
         lim = self.torque_limits if self.torque_limits is not None else np.full(n, np.inf)
+        ki_diag = self.ki if self.ki.ndim == 1 else np.abs(np.diag(self.ki))
         with np.errstate(divide="ignore"):
-            self._i_max = np.where(self.ki > 0, lim / np.where(self.ki > 0, self.ki, 1.0), np.inf)
+            self._i_max = np.where(ki_diag > 0, lim / np.where(ki_diag > 0, ki_diag, 1.0), np.inf)
         self._last = q_ref.shape[0] - 1
         self._velocity_override: np.ndarray | None = None
         self._batch = 0
@@ -104,9 +105,20 @@ class PIDController:
         arr = np.asarray(g, dtype=np.float64)
         if arr.ndim == 0:
             arr = np.full(self.n, float(arr))
+        if arr.shape == (self.n, self.n):
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be finite, got {g!r}")
+            return arr
         if arr.shape != (self.n,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-            raise ValueError(f"{name} must be a finite non-negative scalar or ({self.n},) vector, got {g!r}")
+            raise ValueError(
+                f"{name} must be a finite non-negative scalar, ({self.n},) vector or ({self.n}, {self.n}) matrix, got {g!r}"
+            )
         return arr
+
+    @staticmethod
+    def _apply(gain: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """gain * x for per-joint gains, x @ gain.T for matrix gains (x is (n,) or (B, n))."""
+        return gain * x if gain.ndim == 1 else x @ gain.T
 
     # ------------------------------------------------------------------ construction helpers
     @staticmethod
@@ -127,7 +139,8 @@ class PIDController:
         kp: Any = None,
         ki: Any = None,
         kd: Any = None,
-        bandwidth: Any = (20.0, 20.0, 20.0, 20.0, 40.0, 40.0, 60.0),
+        bandwidth: Any = None,
+        decoupled: bool = False,
         gravity_feedforward: bool = True,
         clip: bool = True,
         derivative_cutoff: float = 100.0,
@@ -136,9 +149,20 @@ class PIDController:
     ) -> "PIDController":
         """A PID tracking ``env.unwrapped.reference`` (PandaObstacle-v0), gains from the robot model.
 
-        Gains not given are computed by `gains_from_bandwidth` from the diagonal of M(q_ref(0))
-        (Pinocchio model of ``safety_spec.model_path``) and `bandwidth` (rad/s, scalar or (n,)).
-        `position_index` defaults to ``safety_spec.joint_position_slice``.
+        Gains not given are placed by `gains_from_bandwidth` from the Pinocchio model of
+        ``safety_spec.model_path`` at q_ref(0):
+
+        * ``decoupled=False`` (default, the paper's decentralised PID): per-joint gains with the
+          effective inertia 1 / (M^-1)_ii and `bandwidth` (rad/s, default
+          (20, 20, 20, 20, 40, 40, 60): the light wrist joints need a faster loop because f_dis
+          per unit inertia is ~100x larger there);
+        * ``decoupled=True``: matrix gains K = M(q_ref(0)) diag(k) (a MIMO PID that decouples
+          the arm at the start pose; default bandwidth 40), much better under input delay.
+
+        With ``safety_spec.action_delay`` = l_p > 0 the bandwidth is capped at 0.15 / l_p
+        (phase lost to the delay at the loop's crossover stays below ~0.5 rad); for l_p >= 10 ms
+        also give the env a slow disturbance onset (e.g. ``disturbance_ramp=1.0``,
+        ``reference_start=1.0``). `position_index` defaults to ``safety_spec.joint_position_slice``.
         """
         import pinocchio as pin
 
@@ -150,8 +174,20 @@ class PIDController:
         model = pin.buildModelFromMJCF(spec.model_path)
         data = model.createData()
         if kp is None or ki is None or kd is None:
+            if bandwidth is None:
+                bandwidth = 40.0 if decoupled else (20.0, 20.0, 20.0, 20.0, 40.0, 40.0, 60.0)
+            w = np.broadcast_to(np.asarray(bandwidth, dtype=np.float64), (spec.n_joints,)).copy()
+            if spec.action_delay > 0:
+                w = np.minimum(w, 0.15 / spec.action_delay)
             M = pin.crba(model, data, np.asarray(reference.q[0], dtype=np.float64))
-            kp0, ki0, kd0 = cls.gains_from_bandwidth(np.diag(M).copy(), bandwidth)
+            M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle only
+            if decoupled:
+                kp0, ki0, kd0 = (M * g[None, :] for g in cls.gains_from_bandwidth(np.ones(spec.n_joints), w))
+            else:
+                # 1 / (M^-1)_ii is the inertia joint i feels when the others are free; it is up
+                # to 3x smaller than M_ii on the Panda, and designing with M_ii makes the coupled
+                # modes faster than intended (unstable under input delay).
+                kp0, ki0, kd0 = cls.gains_from_bandwidth(1.0 / np.diag(np.linalg.inv(M)), w)
             kp = kp0 if kp is None else kp
             ki = ki0 if ki is None else ki
             kd = kd0 if kd is None else kd
@@ -244,14 +280,27 @@ class PIDController:
         self._q_prev[:] = q
         self._fresh[:] = False
 
-        idx = np.minimum(self._k, self._last)
-        e = self.q_ref[idx] - q
-        self._integral += e * self.dt
-        np.clip(self._integral, -self._i_max, self._i_max, out=self._integral)
-        u = self.kp * e + self.ki * self._integral + self.kd * (self.qd_ref[idx] - v)
-        if self.gravity_table is not None:
-            u += self.gravity_table[idx]
+        if b == 1:
+            # Single environment: scalar index instead of fancy indexing (this runs at 1 kHz).
+            k = min(int(self._k[0]), self._last)
+            qr, qdr = self.q_ref[k], self.qd_ref[k]
+            g = None if self.gravity_table is None else self.gravity_table[k]
+        else:
+            idx = np.minimum(self._k, self._last)
+            qr, qdr = self.q_ref[idx], self.qd_ref[idx]
+            g = None if self.gravity_table is None else self.gravity_table[idx]
+        e = qr - q
+        integral = self._integral
+        integral += e * self.dt
+        np.minimum(integral, self._i_max, out=integral)
+        np.maximum(integral, -self._i_max, out=integral)
+        u = self._apply(self.kp, e)
+        u += self._apply(self.ki, integral)
+        u += self._apply(self.kd, qdr - v)
+        if g is not None:
+            u += g
         if self.torque_limits is not None:
-            np.clip(u, -self.torque_limits, self.torque_limits, out=u)
+            np.minimum(u, self.torque_limits, out=u)
+            np.maximum(u, -self.torque_limits, out=u)
         self._k += 1
         return (u[0] if single else u), state

@@ -102,7 +102,8 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
     |---|---|---|
     | `disturbance` | the paper's f_dis = [6,6,6,6,2,2,2] N*m | f_dis(t) of eq. 7; any form of `make_disturbance` (None, scalar, (n,) vector, dict spec, callable, `Disturbance`) |
     | `disturbance_ramp` | 0.25 s | f_dis is multiplied by a quintic smoothstep over this time (0 = a step at t = 0); a step trips the joint-7 acceleration reflex at t = 0 for any controller |
-    | `action_delay` | 0.0 s | input delay l_p of eq. 9: the torque applied over [t, t + dt) is the action submitted at t - l_p, zero before; must be a multiple of dt (1e-9 s tolerance) |
+    | `action_delay` | 0.0 s | input delay l_p of eq. 9: the torque applied over [t, t + dt) is the action submitted at t - l_p; must be a multiple of dt (1e-9 s tolerance) |
+    | `delay_prefill` | "gravity" | torque applied for t < l_p: "gravity" = G(q0) (the arm is held at rest, as libfranka's gravity-compensated zero command does on the real robot), "zero" = eq. 9 literally (the arm falls for l_p and, with reflexes, stops at once), or an (n,) torque; exposed as `safety_spec.delay_prefill` |
     | `obstacle_center` | task default | (3,) or (K, 3) sphere centres, m, base frame |
     | `obstacle_radius` | task default | scalar or (K,), m, > 0 |
     | `observation_noise` | 0.0 rad | std of i.i.d. Gaussian noise on measured joint positions (seeded by `reset(seed=...)`) |
@@ -115,6 +116,8 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1000}
+    #: Rebuild `safety_spec` on every reset (tasks whose obstacles move).
+    _spec_per_reset = False
 
     #: Observation/info describe the state *after* the step; subclasses set these.
     _default_obstacle_center: np.ndarray
@@ -127,6 +130,7 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
         disturbance: Any = DEFAULT_DISTURBANCE,
         disturbance_ramp: float = 0.25,
         action_delay: float = 0.0,
+        delay_prefill: Any = "gravity",
         obstacle_center: Any = None,
         obstacle_radius: Any = None,
         observation_noise: float = 0.0,
@@ -157,6 +161,7 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
         if not (np.all(np.diff(qadr) == 1) and np.all(np.diff(dadr) == 1) and aids == list(range(aids[0], aids[0] + n))):
             raise RuntimeError("joint / actuator addresses of the Panda model are not contiguous")
         qs = slice(int(qadr[0]), int(qadr[0]) + n)
+        self._qadr_slice = qs
         ds = slice(int(dadr[0]), int(dadr[0]) + n)
         cs = slice(aids[0], aids[0] + n)
         d = self.data
@@ -190,6 +195,15 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.action_delay: float = delay
         self.action_delay_steps: int = steps
         self._delay_buf = np.zeros((max(steps, 1), n))
+        if isinstance(delay_prefill, str):
+            if delay_prefill not in ("gravity", "zero"):
+                raise ValueError(f"delay_prefill must be 'gravity', 'zero' or a ({n},) torque, got {delay_prefill!r}")
+            self._prefill_mode = delay_prefill
+            self._prefill_fixed = None
+        else:
+            self._prefill_mode = "fixed"
+            self._prefill_fixed = _vector_arg(delay_prefill, n, "delay_prefill")
+        self._ds = ds
 
         self.disturbance_ramp = _finite_float(disturbance_ramp, "disturbance_ramp", minimum=0.0)
         self._disturbance: Disturbance = make_disturbance(disturbance, n, self.dt, self.disturbance_ramp)
@@ -241,6 +255,7 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.q0 = PANDA_Q0.copy()
         self._k = 0
         self._u = np.zeros(n)
+        self._prefill = self._compute_prefill(self.q0)
         self.safety_spec: SafetySpec = self._make_spec()
 
     # ------------------------------------------------------------------ task hooks (override)
@@ -268,6 +283,20 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
         self._c0 = centers[0]
         self._r2_0 = float(self._obst_r2[0])
 
+    def _compute_prefill(self, q0: np.ndarray) -> np.ndarray:
+        """Torque applied before the first delayed action arrives (t < action_delay)."""
+        if self._prefill_mode == "zero":
+            return np.zeros(self.n_joints)
+        if self._prefill_mode == "fixed":
+            return np.clip(self._prefill_fixed, -self._torque_limits, self._torque_limits)
+        # "gravity": G(q0), what holds the arm at rest; libfranka's zero command means the same
+        # thing on the real robot (its torque interface adds gravity compensation itself).
+        d = mujoco.MjData(self.model)
+        d.qpos[self._qadr_slice] = q0
+        mujoco.mj_forward(self.model, d)
+        g = d.qfrc_bias[self._ds].copy()
+        return np.clip(g, -self._torque_limits, self._torque_limits)
+
     def _make_spec(self) -> SafetySpec:
         return SafetySpec(
             model_path=MODEL_PATH,
@@ -277,6 +306,7 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
             dt=self.dt,
             action_delay=self.action_delay,
             action_delay_steps=self.action_delay_steps,
+            delay_prefill=self._prefill,
             obstacles=tuple(Obstacle(c, r) for c, r in zip(self._obst_c, self._obst_r)),
             joint_position_slice=slice(0, self.n_joints),
             q_min=self._q_min,
@@ -371,14 +401,19 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         self._k = 0
-        self._delay_buf[:] = 0.0
         self._disturbance.reset(self.np_random)
+        q0_before = self.q0
         self._task_reset(options)  # may set self.q0 / obstacles
         self._qpos[:] = self.q0
         self._qvel[:] = 0.0
         # mj_step1 at the new state makes positions (site_xpos) current; step() keeps that
         # invariant by running step2 (integrate) then step1 (kinematics at the new state).
         mujoco.mj_step1(m, d)
+        if self.q0 is not q0_before and not np.array_equal(self.q0, q0_before):
+            self._prefill = self._compute_prefill(self.q0)
+        self._delay_buf[:] = self._prefill
+        if self._spec_per_reset:
+            self.safety_spec = self._make_spec()
         zeros = np.zeros(self.n_joints)
         # Nothing has acted yet: applied torque and f_dis describe the step that led here.
         info = self._info(zeros, False, zeros)

@@ -102,6 +102,7 @@ class PandaReachEnv(PandaBaseEnv):
     _default_obstacle_center = np.array([0.36, 0.02, 0.53])  # replaced at reset unless given
     _default_obstacle_radius = 0.04
     _default_episode_duration = 2.5
+    _spec_per_reset = True
 
     def __init__(
         self,
@@ -226,7 +227,6 @@ class PandaReachEnv(PandaBaseEnv):
             r = self._obst_r.copy()
             c = np.array([self._sample_obstacle(p0, g, float(ri)) for ri in r])
         self._set_obstacles(c.copy(), r.copy())
-        self.safety_spec = self._make_spec()
         o = self._obs
         lay = self._obs_layout()
         o[lay["goal"]] = g

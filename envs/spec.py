@@ -82,6 +82,7 @@ class SafetySpec:
     | `torque_limits` | (n,) | N*m | the action box is [-torque_limits, torque_limits] |
     | `dt` | float | s | control period = one simulator step |
     | `action_delay` | float | s | input delay l_p (eq. 9); `action_delay_steps` = l_p / dt |
+    | `delay_prefill` | (n,) | N*m | torque the robot receives for t < l_p (before the first delayed action) |
     | `obstacles` | tuple[Obstacle] | m | spheres for the end-effector point |
     | `joint_position_slice` | slice | - | `obs[joint_position_slice]` is the measured q |
     | `q_min`, `q_max` | (n,) | rad | joint position range |
@@ -102,6 +103,7 @@ class SafetySpec:
     dt: float
     action_delay: float
     action_delay_steps: int
+    delay_prefill: np.ndarray
     obstacles: tuple[Obstacle, ...]
     joint_position_slice: slice
     q_min: np.ndarray
@@ -113,7 +115,7 @@ class SafetySpec:
     obs_layout: Mapping[str, slice] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name in ("torque_limits", "q_min", "q_max", "qd_max", "qdd_max"):
+        for name in ("torque_limits", "delay_prefill", "q_min", "q_max", "qd_max", "qdd_max"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
         object.__setattr__(self, "obs_layout", dict(self.obs_layout))
