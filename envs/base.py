@@ -246,7 +246,7 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
         self._renderer: mujoco.Renderer | None = None
         self._camera = mujoco.MjvCamera()
         self._camera.lookat[:] = (0.3, 0.0, 0.45)
-        self._camera.distance = 1.6
+        self._camera.distance = 1.3
         self._camera.azimuth = 135.0
         self._camera.elevation = -20.0
 
