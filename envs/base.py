@@ -31,7 +31,7 @@ from .spec import (
 
 __all__ = ["PandaBaseEnv", "DEFAULT_DISTURBANCE"]
 
-#: Sentinel-free default: the paper's constant f_dis.
+#: Default f_dis: the paper's constant [6, 6, 6, 6, 2, 2, 2] N*m (switched on by `disturbance_ramp`).
 DEFAULT_DISTURBANCE = PAPER_DISTURBANCE
 
 _EE_SITE = "ee"
@@ -119,7 +119,7 @@ class PandaBaseEnv(gym.Env[np.ndarray, np.ndarray]):
     #: Rebuild `safety_spec` on every reset (tasks whose obstacles move).
     _spec_per_reset = False
 
-    #: Observation/info describe the state *after* the step; subclasses set these.
+    #: Task defaults (subclasses set them); observation and info describe the state after a step.
     _default_obstacle_center: np.ndarray
     _default_obstacle_radius: float
     _default_episode_duration: float
