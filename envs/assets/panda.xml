@@ -9,7 +9,10 @@
   Modelling choices (why):
   * motor actuators with gear 1 and ctrlrange = Franka's torque limits, so ctrl is joint torque
     in N*m and eq. 7 of the paper, M q'' + C q' + G + f_dis = u, is the simulator's dynamics;
-  * no joint damping, friction or armature: every unmodelled term then comes from the
+  * rotor inertia (armature 0.1 kg*m^2 per joint, the value MuJoCo Menagerie uses for the Panda)
+    is part of M(q) on both sides (Pinocchio reads it): it keeps the light wrist physically
+    plausible (without it joint 7 has 0.006 kg*m^2 and 2 N*m accelerate it at 300 rad/s^2);
+  * no joint damping or friction: every unmodelled term then comes from the
     disturbance the environment injects (qfrc_applied = -f_dis), which keeps the dynamics
     checkable against mj_inverse and Pinocchio exactly;
   * collision geometry disabled (contype = conaffinity = 0): the obstacle is virtual, so a
@@ -22,7 +25,7 @@
   <option timestep="0.001" integrator="implicitfast"/>
 
   <default>
-    <joint axis="0 0 1" damping="0" armature="0" frictionloss="0" limited="true"/>
+    <joint axis="0 0 1" damping="0" armature="0.1" frictionloss="0" limited="true"/>
     <geom contype="0" conaffinity="0" type="capsule" rgba="0.95 0.95 0.95 1"/>
     <motor gear="1" ctrllimited="true"/>
   </default>
