@@ -24,8 +24,9 @@ Discretisation (control period dt, measurement q_k at t_k and input u_k held on 
   It is exact for the continuous observer whenever q is locally linear, so its discrepancy to
   eq. 13 is second order in dt (~30× smaller than Euler's at 1 kHz in the test); same Φ, so
   no stability limit, and still one matrix-vector product per step. The price is a slightly
-  higher gain on measurement noise (the slope term). Recommended; ``q_hold`` for the sound bound
-  is then max|q̈|·dt².
+  higher gain on measurement noise through the slope term (white noise on q at ω = 20 and
+  35 rad/s, 1 kHz: ẑ1…ẑ3 standard deviations 3–7 % above ZOH's, about Euler's). Recommended;
+  ``q_hold`` for the sound bound is then max|q̈|·dt².
 * ``"euler"``: ẑ_{k+1} = ẑ_k + dt·(A_o ẑ_k + L q_k + B w_k), the paper's forward-Euler
   implementation, kept for reproduction; stable only while ω·dt < 2 (for β = (3, 3, 1)). At the
   samples it tracks a ramp in q exactly but its ẑ2 leads by ≈ q̈·dt/2.
