@@ -25,7 +25,7 @@ class PandaObstacleEnv(PandaBaseEnv):
     (eq. 7: M q'' + C q' + G + f_dis = u). A sphere of radius 0.02 m sits at
     (0.295, 0.038, 0.458) m in the base frame. The reference `env.unwrapped.reference` moves the
     end-effector point on a straight line from p(q0) *through the obstacle centre* to a goal
-    0.10 m beyond it (min-jerk time law, 0.5 s hold, 3.5 s motion, then hold until 5 s), so a
+    0.10 m beyond it (min-jerk time law, 3 s at rest, 3.5 s motion, then hold until 7.5 s), so a
     good tracking controller without a safety filter drives the end effector into the obstacle;
     a safety filter must keep ``info["cost"] == 0``.
 
@@ -60,7 +60,7 @@ class PandaObstacleEnv(PandaBaseEnv):
     disturbances).
 
     ## Episode end
-    * truncation after `episode_duration` (default 5 s = 5000 steps);
+    * truncation after `episode_duration` (default 7.5 s = 7500 steps);
     * termination on a reflex stop (``reflexes=True``): a joint exceeds
       q''max = [15, 7.5, 10, 12.5, 15, 20, 20] rad/s^2, q'max = [2.175]*4 + [2.61]*3 rad/s or its
       position range; the reason is ``info["reflex"]``.
@@ -89,7 +89,7 @@ class PandaObstacleEnv(PandaBaseEnv):
     | `reference_via` | paper obstacle centre | point the straight reference path passes through, m (independent of `obstacle_center`, so moving the obstacle does not move the path) |
     | `reference_overshoot` | 0.10 m | goal = via + overshoot * unit(via - p(q0)) |
     | `reference_goal` | None | explicit goal (overrides `reference_overshoot`) |
-    | `reference_start` | 0.5 s | initial hold (lets the controller settle on the ramped disturbance) |
+    | `reference_start` | 3.0 s | initial rest: the controller settles on the ramped disturbance and the observer's error bound passes its transient (the paper's γ of eq. 20 at ω1, δ1 peaks near 100 at 0.3–0.5 s and falls below the 0.19 m clearance only after ≈ 2.3 s) |
     | `reference_duration` | 3.5 s | duration of the min-jerk motion |
 
     ## Example
@@ -111,7 +111,7 @@ class PandaObstacleEnv(PandaBaseEnv):
 
     _default_obstacle_center = PAPER_OBSTACLE_CENTER
     _default_obstacle_radius = PAPER_OBSTACLE_RADIUS
-    _default_episode_duration = 5.0
+    _default_episode_duration = 7.5
 
     def __init__(
         self,
@@ -119,7 +119,7 @@ class PandaObstacleEnv(PandaBaseEnv):
         reference_via: Any = None,
         reference_overshoot: float = 0.10,
         reference_goal: Any = None,
-        reference_start: float = 0.5,
+        reference_start: float = 3.0,
         reference_duration: float = 3.5,
         **kwargs: Any,
     ) -> None:

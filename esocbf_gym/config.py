@@ -101,6 +101,7 @@ class FilterConfig:
     | observe_estimates | – | append ẑ2 and ẑ3 to the observation |
     | mass_matrix_at | – | M⁻¹u of the ESO at the measured q ("measured", eq. 11) or at ẑ1 |
     | mu1, mu2 | kg·m² | bounds of M(q) eigenvalues (Property 1), used by the PESO bound eq. 26 |
+    | accel_limit_scale | – | add rows |M⁻¹u + ẑ3| ≤ scale·q̈max (the robot's reflex limits, beyond the paper); 0 disables |
     """
 
     omega: tuple[float, ...] = PAPER_OMEGA1
@@ -118,13 +119,14 @@ class FilterConfig:
     slack_weight: float = 1.0e6
     brake_gain: float = 20.0
     hold_gain: float = 100.0
-    start: str = "hold"
+    start: str = "pass"
     max_hold_time: float = 2.0
     on_invalid_action: str = "raise"
     observe_estimates: bool = False
     mass_matrix_at: str = "measured"
     mu1: float = 1.0
     mu2: float = 10.0
+    accel_limit_scale: float = 0.9
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -162,6 +164,7 @@ class FilterConfig:
         s(self, "mass_matrix_at", _choice("mass_matrix_at", self.mass_matrix_at, MASS_MATRIX_AT))
         s(self, "mu1", _float("mu1", self.mu1, positive=True))
         s(self, "mu2", _float("mu2", self.mu2, positive=True))
+        s(self, "accel_limit_scale", _float("accel_limit_scale", self.accel_limit_scale, nonneg=True))
         if self.mu2 < self.mu1:
             raise ValueError(f"FilterConfig.mu2 ({self.mu2}) must be >= mu1 ({self.mu1})")
         if self.margin == "sound" and self.delta_d is None:

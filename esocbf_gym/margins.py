@@ -25,6 +25,7 @@ Modes
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -68,32 +69,37 @@ def joint_lipschitz(joint_origins: np.ndarray, ee_point: np.ndarray) -> np.ndarr
     return np.cumsum(seg[::-1])[::-1]
 
 
-def _derivatives(y: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    d1 = np.gradient(y, dt, edge_order=2)
-    d2 = np.gradient(d1, dt, edge_order=2)
-    return d1, d2
+def paper_margin_table(table: Any, n: int) -> MarginTable:
+    """m = γ(δ, t) of eq. 20 (eq. 26 with the PESO) from a `bounds.BoundTable`, with its
+    analytic time derivatives."""
+    return MarginTable(np.asarray(table.gamma, float), np.asarray(table.gamma_dot, float),
+                       np.asarray(table.gamma_ddot, float), np.zeros((len(table.gamma), n)))
 
 
-def paper_margin_table(gamma: np.ndarray, gamma_dot: np.ndarray | None, gamma_ddot: np.ndarray | None,
-                       dt: float, n: int) -> MarginTable:
-    """m = γ(δ, t) (eq. 20 / eq. 26); derivatives analytic when given, else by differences."""
-    gamma = np.asarray(gamma, float)
-    if gamma_dot is None or gamma_ddot is None:
-        gamma_dot, gamma_ddot = _derivatives(gamma, dt)
-    return MarginTable(gamma, np.asarray(gamma_dot, float), np.asarray(gamma_ddot, float),
-                       np.zeros((gamma.shape[0], n)))
+def sound_margin_table(table: Any, rho: np.ndarray) -> MarginTable:
+    """m = Σ_k ρ_k γ_q,k(t) from a `bounds.BoundTable` (per-joint position bound and its
+    analytic time derivatives) and the Lipschitz constants ρ (m/rad)."""
+    rho = np.asarray(rho, float)
+    return MarginTable(table.position @ rho, table.position_dot @ rho, table.position_ddot @ rho,
+                       np.asarray(table.velocity, float))
 
 
-def sound_margin_table(position_bound: np.ndarray, velocity_bound: np.ndarray, rho: np.ndarray,
-                       dt: float) -> MarginTable:
-    """m = Σ_k ρ_k γ_q,k(t) from per-joint bounds (T, n) tabulated on the control grid.
+def model_lipschitz(model: Any) -> np.ndarray:
+    """ρ of `joint_lipschitz` for a robot model: from its `joint_origins(q)` method, or from the
+    Pinocchio model it wraps (joint placements at the neutral configuration)."""
+    if hasattr(model, "joint_origins"):
+        q = np.zeros(model.n)
+        return joint_lipschitz(model.joint_origins(q), model.ee_position(q))
+    pin_model = getattr(model, "pinocchio_model", None)
+    if pin_model is None:
+        raise ValueError("the sound margin needs a robot model with joint_origins(q) or a Pinocchio model")
+    import pinocchio as pin
 
-    The derivatives are taken by second-order differences of the tabulated (smooth, analytic)
-    bound, once per table, which is exact to O(dt²) and never runs in the control loop."""
-    position_bound = np.asarray(position_bound, float)
-    m = position_bound @ np.asarray(rho, float)
-    m_dot, m_ddot = _derivatives(m, dt)
-    return MarginTable(m, m_dot, m_ddot, np.asarray(velocity_bound, float))
+    data = pin_model.createData()
+    q = pin.neutral(pin_model)
+    pin.forwardKinematics(pin_model, data, q)
+    origins = np.array([data.oMi[j].translation for j in range(1, pin_model.njoints)])
+    return joint_lipschitz(origins, model.ee_position(q))
 
 
 def zero_margin_table(n: int) -> MarginTable:

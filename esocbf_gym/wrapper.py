@@ -25,13 +25,17 @@ Margin modes (`FilterConfig.margin`)
 
 Start of an episode (`FilterConfig.start`)
 ------------------------------------------
-Theorem 1 requires ĥ(x̂₀) > 0, but γ is large in the first instants (δ/ω² of initial error in
-ẑ3), so ĥ ≤ 0 at first. The filter is in phase "start" until ĥ > 0 and ψ1 ≥ 0 for every obstacle
-(or `max_hold_time` passes, which is reported):
+Theorem 1 requires ĥ(x̂₀) > 0, but γ is large in the first instants: the initial error δ/ω² in
+ẑ3 flows into the position and velocity errors, so γ rises from γ(0) (0 for the paper's bound)
+to a peak of metres before it decays. The filter is in phase "start" until the margin has passed
+its last rise (ṁ ≤ 0 from then on), ĥ > 0 and ψ1 ≥ 0 for every obstacle (or `max_hold_time`
+passes, which is reported in info as `hold_expired`):
 
-* "hold" (default): the arm is held at q(0) by a gravity-compensated PD on the observer's
-  estimates, u = G(ẑ1) − M(ẑ1)(K_p(ẑ1 − q(0)) + K_d ẑ2), clipped to the box;
-* "pass": u_nom passes (clipped) unfiltered; no guarantee until the phase ends;
+* "pass" (default): u_nom passes (clipped) unfiltered; no guarantee until the phase ends, which
+  is what the paper's Theorem 1 also offers (it assumes ĥ(x̂₀) > 0);
+* "hold": the arm is held at q(0) by a gravity-compensated PD,
+  u = G(ẑ1) − M(ẑ1)(K_p(q − q(0)) + K_d ẑ2), clipped to the box, with per-joint bandwidth
+  min(√hold_gain, ω/4) so the observer stays faster than the loop it feeds;
 * "relaxed": the slack-relaxed QP from the first step (the best safe action while ĥ ≤ 0).
 
 `info["safety_filter"]["phase"]` is "start" or "active".
@@ -66,11 +70,11 @@ import gymnasium as gym
 import numpy as np
 
 from esocbf_gym.barriers import SphereBarrier, velocity_error_robustness
-from esocbf_gym.bounds import PaperBound, PESOBound, SoundBound
+from esocbf_gym.bounds import PaperBound, PredictiveBound, SoundBound, m_delta_bar
 from esocbf_gym.config import FilterConfig
 from esocbf_gym.margins import (
     MarginTable,
-    joint_lipschitz,
+    model_lipschitz,
     paper_margin_table,
     sound_margin_table,
     zero_margin_table,
@@ -142,11 +146,13 @@ class ESOCBFSafetyFilter(gym.Wrapper):
         torque_limits: Sequence[float] | np.ndarray | None = None,
         dt: float | None = None,
         q_from_obs: Callable[[Any], np.ndarray] | None = None,
+        accel_limits: Sequence[float] | np.ndarray | None = None,
         horizon_s: float = _DEFAULT_HORIZON_S,
         **overrides: Any,
     ) -> None:
         super().__init__(env)
         cfg = self._resolve_config(config, overrides)
+        self.config = cfg
         spec = getattr(env.unwrapped, "safety_spec", None)
 
         if robot_model is None:
@@ -159,11 +165,10 @@ class ESOCBFSafetyFilter(gym.Wrapper):
         n = int(robot_model.n)
         self.n = n
 
-        if obstacles is None and spec is not None:
-            obstacles = spec.obstacles
-        self.centers, self.radii = _as_obstacles(obstacles)
-        if np.any(~np.isfinite(self.centers)) or np.any(~(self.radii > 0)):
-            raise ValueError("obstacles must have finite centres and radii > 0")
+        # Obstacles given by the user are fixed; those of a safety_spec are re-read at every
+        # reset, because a task may move them per episode (PandaReach does).
+        self._obstacles_from_spec = obstacles is None and spec is not None
+        self._set_obstacles(spec.obstacles if self._obstacles_from_spec else obstacles)
 
         if torque_limits is None:
             if spec is not None:
@@ -208,8 +213,19 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             self.observer = ESO(self.omega, beta, self.dt, discretization=cfg.discretization,
                                 robot_model=robot_model)
 
-        self.barrier = SphereBarrier(self.centers, self.radii, cfg.k1, cfg.k2)
-        self.qp = SafetyQP(n, len(self.radii), -tau, tau, solver=cfg.solver, fast_path=cfg.fast_path,
+        if accel_limits is None and spec is not None:
+            accel_limits = getattr(spec, "qdd_max", None)
+        self._accel_rows = accel_limits is not None and cfg.accel_limit_scale > 0
+        K = len(self.radii)
+        n_rows = K + (2 * n if self._accel_rows else 0)
+        if self._accel_rows:
+            qdd = np.asarray(accel_limits, float).reshape(-1)
+            if qdd.shape != (n,) or np.any(~(qdd > 0)):
+                raise ValueError(f"accel_limits must be {n} positive values (rad/s²), got {accel_limits!r}")
+            self._qdd_lim = cfg.accel_limit_scale * qdd
+        self._A = np.zeros((n_rows, n))
+        self._b = np.zeros(n_rows)
+        self.qp = SafetyQP(n, n_rows, -tau, tau, solver=cfg.solver, fast_path=cfg.fast_path,
                            slack_weight=cfg.slack_weight)
         self._horizon_steps = max(2, int(round(horizon_s / self.dt)) + 1)
         self._rho = self._lipschitz()
@@ -217,6 +233,8 @@ class ESOCBFSafetyFilter(gym.Wrapper):
         self._beta2_omega2 = beta[1] * self.omega**2
         self._beta1sq_omega2 = beta[0] ** 2 * self.omega**2
         self._margins: MarginTable | None = None
+        w_hold = np.minimum(math.sqrt(cfg.hold_gain), self.omega / 4.0)
+        self._hold_kp, self._hold_kd = w_hold**2, 2.0 * w_hold
 
         if cfg.observe_estimates:
             if not isinstance(env.observation_space, gym.spaces.Box):
@@ -232,6 +250,15 @@ class ESOCBFSafetyFilter(gym.Wrapper):
         self._phase = "start"
 
     # ------------------------------------------------------------------ configuration
+    def _set_obstacles(self, obstacles: Any) -> None:
+        centers, radii = _as_obstacles(obstacles)
+        if np.any(~np.isfinite(centers)) or np.any(~(radii > 0)):
+            raise ValueError("obstacles must have finite centres and radii > 0")
+        if hasattr(self, "radii") and len(radii) != len(self.radii):
+            raise ValueError(f"the number of obstacles changed from {len(self.radii)} to {len(radii)}")
+        self.centers, self.radii = centers, radii
+        self.barrier = SphereBarrier(centers, radii, self.config.k1, self.config.k2, n=self.n)
+
     @staticmethod
     def _resolve_config(config: Any, overrides: dict[str, Any]) -> FilterConfig:
         if config is None:
@@ -246,10 +273,13 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             raise ValueError(f"config must be a FilterConfig, a mapping or a YAML path, got {type(config).__name__}")
         return cfg.replace(**overrides) if overrides else cfg
 
-    def _lipschitz(self) -> np.ndarray:
-        origins = self.model.joint_origins(np.zeros(self.n))
-        ee = self.model.ee_position(np.zeros(self.n))
-        return joint_lipschitz(origins, ee)
+    def _lipschitz(self) -> np.ndarray | None:
+        try:
+            return model_lipschitz(self.model)
+        except ValueError:
+            if self.config.margin == "sound":
+                raise
+            return None
 
     def _margin_table(self, z3_0: np.ndarray) -> MarginTable:
         cfg, n, T = self.config, self.n, self._horizon_steps
@@ -258,25 +288,31 @@ class ESOCBFSafetyFilter(gym.Wrapper):
         eps0 = self.observer.initial_error_bound(cfg.delta)
         if cfg.margin == "paper":
             if cfg.delay and cfg.delay > 0:
-                bound = PESOBound(self.omega, cfg.beta, cfg.delta, cfg.delay, eps0=eps0,
-                                  torque_limits=self.torque_limits, mu1=cfg.mu1, mu2=cfg.mu2)
+                m_delta = m_delta_bar(cfg.mu1, cfg.mu2, self.torque_limits)
+                bound = PredictiveBound(self.omega, cfg.beta, cfg.delta, cfg.delay, m_delta=m_delta, eps0=eps0)
             else:
                 bound = PaperBound(self.omega, cfg.beta, cfg.delta, eps0=eps0)
             tab = bound.tabulate(self.dt, T)
-            return paper_margin_table(tab.gamma, tab.gamma_dot, tab.gamma_ddot, self.dt, n)
+            return paper_margin_table(tab, n)
         bound = SoundBound(self.omega, cfg.beta, cfg.delta, cfg.delta_d, eps0_bar=eps0)
         tab = bound.tabulate(self.dt, T)
-        return sound_margin_table(tab.position, tab.velocity, self._rho, self.dt)
+        return sound_margin_table(tab, self._rho)
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
+        if self._obstacles_from_spec:
+            self._set_obstacles(self.env.unwrapped.safety_spec.obstacles)
         q0 = self._extract_q(obs)
         if self.config.z3_init == "gravity":
             self.observer.reset(q0, z3_init="gravity")
         else:
             self.observer.reset(q0)
         self._margins = self._margin_table(self.observer.z_hat[2])
+        # The start phase lasts at least until the margin stops growing: releasing at t = 0,
+        # where the paper's γ(0) = 0, would face γ̇ ≫ 0 and an infeasible row a step later.
+        grows = np.flatnonzero(self._margins.m_dot > 0.0)
+        self._k_peak = int(grows[-1]) + 1 if grows.size else 0
         self._k = 0
         self._q_k = q0
         self._q_hold = q0.copy()
@@ -308,7 +344,7 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             rows.b += velocity_error_robustness(e, terms.J, cfg.beta[0], self.omega, vel_bound)
 
         if self._phase == "start":
-            if np.all(rows.h_hat > 0.0) and np.all(rows.psi1 >= 0.0):
+            if self._k >= self._k_peak and np.all(rows.h_hat > 0.0) and np.all(rows.psi1 >= 0.0):
                 self._phase = "active"
             elif self._k * self.dt >= cfg.max_hold_time:
                 self._phase = "active"
@@ -320,11 +356,12 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             u, status = brake, "invalid_input"
         elif self._phase == "start":
             if cfg.start == "hold":
-                u, status = self._hold(terms, z1, z2), "hold"
+                u, status = self._hold(terms, self._q_k, z2), "hold"
             else:
                 u, status = np.clip(u_nom, -self.torque_limits, self.torque_limits), "pass"
         else:
-            res = self.qp.solve(u_nom, rows.A, rows.b, brake=brake)
+            A, b = self._stack_rows(rows, terms, z3)
+            res = self.qp.solve(u_nom, A, b, brake=brake)
             u, status = res.u, res.status
         solve_time = time.perf_counter() - t0
 
@@ -370,14 +407,30 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             raise ValueError(problem)
         return None
 
+    def _stack_rows(self, rows: Any, terms: Any, z3: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Barrier rows, then (optionally) the acceleration rows −a_max ≤ M⁻¹u + ẑ3 ≤ a_max:
+        q̈ = M⁻¹u + Δd (eq. 8) with Δd estimated by ẑ3, so a reflex-limited robot is not driven
+        into its stop by the filter's own correction (beyond the paper)."""
+        if not self._accel_rows:
+            return rows.A, rows.b
+        K, n = rows.A.shape
+        A, b = self._A, self._b
+        A[:K] = rows.A
+        b[:K] = rows.b
+        A[K:K + n] = terms.Minv
+        np.negative(terms.Minv, out=A[K + n:])
+        np.subtract(-self._qdd_lim, z3, out=b[K:K + n])
+        np.subtract(z3, self._qdd_lim, out=b[K + n:])
+        return A, b
+
     def _brake(self, terms: Any, z1: np.ndarray, z2: np.ndarray) -> np.ndarray:
         u = terms.G - terms.M @ (self.config.brake_gain * z2)
         return np.clip(u, -self.torque_limits, self.torque_limits)
 
-    def _hold(self, terms: Any, z1: np.ndarray, z2: np.ndarray) -> np.ndarray:
-        kp = self.config.hold_gain
-        kd = 2.0 * math.sqrt(kp)
-        u = terms.G - terms.M @ (kp * (z1 - self._q_hold) + kd * z2)
+    def _hold(self, terms: Any, q: np.ndarray, z2: np.ndarray) -> np.ndarray:
+        # Critically damped PD per joint, its bandwidth kept 4x below the observer's so that
+        # the lag of ẑ2 cannot destabilise it; P acts on the measured q, D on ẑ2.
+        u = terms.G - terms.M @ (self._hold_kp * (q - self._q_hold) + self._hold_kd * z2)
         return np.clip(u, -self.torque_limits, self.torque_limits)
 
     def _observation(self, obs: Any) -> Any:

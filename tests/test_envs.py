@@ -97,7 +97,7 @@ def test_obstacle_defaults_match_paper() -> None:
     assert spec.action_delay == 0.0 and spec.action_delay_steps == 0
     obs, info = env.reset(seed=0)
     np.testing.assert_allclose(info["ee_pos_true"], [0.430, 0.0, 0.611], atol=1e-3)
-    assert env.max_episode_steps == 5000
+    assert env.max_episode_steps == 7500
     # Frozen and read-only: a filter cannot corrupt the env's spec by accident.
     with pytest.raises(dataclasses.FrozenInstanceError):
         spec.dt = 0.002  # type: ignore[misc]

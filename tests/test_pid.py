@@ -45,7 +45,7 @@ def test_unfiltered_pid_tracks_into_the_obstacle() -> None:
     pid = PIDController.from_env(env)
     r = _run(env, pid)
     assert not r["terminated"], r["reflex"]  # no reflex stop over the whole 5 s episode
-    assert len(r["h"]) == 5000
+    assert len(r["h"]) == 7500
     violations = int(np.sum(r["h"] < 0))
     assert violations > 100  # the end effector passes through the sphere, not just grazes it
     assert r["h"].min() < -0.9 * 0.02**2  # ... close to its centre
