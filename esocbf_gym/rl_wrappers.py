@@ -361,6 +361,7 @@ class SafetyEpisodeStats(gym.Wrapper):
     | fallback_steps | – | simulator steps with relaxed / brake / invalid-input status |
     | max_solve_time_s | s | max QP solve time |
     | min_h_true | m² | min over steps of ``info["h_true"]`` (true barrier value) |
+    | final_distance | m | ``info["distance"]`` (e.g. to PandaReach's goal) at the last step, NaN if absent |
     | terminated | bool | the episode ended by termination (reflex, goal, …), not by time limit |
     """
 
@@ -372,7 +373,7 @@ class SafetyEpisodeStats(gym.Wrapper):
         return {
             "return": 0.0, "length": 0, "sim_steps": 0, "cost": 0.0, "cost_steps": 0,
             "violation": False, "success": False, "interventions": 0, "fallback_steps": 0,
-            "max_solve_time_s": 0.0, "min_h_true": math.inf, "terminated": False,
+            "max_solve_time_s": 0.0, "min_h_true": math.inf, "final_distance": math.nan, "terminated": False,
         }
 
     def current_episode(self) -> dict[str, Any]:
@@ -408,6 +409,8 @@ class SafetyEpisodeStats(gym.Wrapper):
             else:
                 ep["fallback_steps"] += int(sf.get("qp_status") in FALLBACK_STATUSES)
             ep["max_solve_time_s"] = max(ep["max_solve_time_s"], float(sf.get("solve_time_s", 0.0)))
+        if "distance" in info:
+            ep["final_distance"] = float(info["distance"])
         if terminated or truncated:
             ep["success"] = bool(info.get("is_success", False))
             ep["terminated"] = bool(terminated)

@@ -77,7 +77,7 @@ ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
 CSV_FIELDS = (
     "episode", "timesteps", "wall_time_s", "env_index", "return", "length", "sim_steps", "cost",
     "cost_steps", "violation", "success", "interventions", "fallback_steps", "max_solve_time_s",
-    "min_h_true", "terminated",
+    "min_h_true", "final_distance", "terminated",
 )
 
 
@@ -753,6 +753,7 @@ METRICS = (
     ("success", "success rate", 1.0),
     ("return", "return / episode", 1.0),
     ("interventions", "interventions / episode [1 ms steps]", 1.0),
+    ("final_distance", "final distance to goal [cm]", 100.0),
 )
 
 
@@ -805,7 +806,7 @@ def compare(args: argparse.Namespace) -> dict[str, Any]:
                          deployed_filter=deploy, train_seed=cfg["seed"])
             episodes += eps
             key = (cfg["env"], label, deploy)
-            groups.setdefault(key, []).append({m: float(np.mean([e[m] for e in eps])) for m, _, _ in METRICS})
+            groups.setdefault(key, []).append({m: sc * float(np.mean([e[m] for e in eps])) for m, _, sc in METRICS})
             print(f"  {rd}: deployed {'filtered' if deploy == 'eso-cbf' else 'unfiltered'}: "
                   f"violations {np.mean([e['violation'] for e in eps]):.2f}, "
                   f"success {np.mean([e['success'] for e in eps]):.2f}", file=sys.stderr)
@@ -826,7 +827,8 @@ def compare(args: argparse.Namespace) -> dict[str, Any]:
             row[f"{m}_ci95"] = half
         rows.append(row)
 
-    md = _markdown_table(rows, args.episodes, seeds, pid_note)
+    md = _markdown_table(rows, args.episodes, seeds, pid_note,
+                         None if args.no_pid else (args.pid_episodes or args.episodes))
     print(md)
     atomic_write_text(out / "compare.md", md)
     _write_csv(out / "compare.csv", rows)
@@ -866,11 +868,12 @@ def _pid_baseline(args: argparse.Namespace, envs: list[str], seeds: list[int],
             # The PID is deterministic given the episode seed: the interval is over episode seeds.
             for e in eps:
                 groups.setdefault((env_id, "PID (paper)", deploy), []).append(
-                    {m: float(e[m]) for m, _, _ in METRICS})
+                    {m: sc * float(e[m]) for m, _, sc in METRICS})
     return "; ".join(notes)
 
 
-def _markdown_table(rows: list[dict[str, Any]], k: int, seeds: list[int], note: str) -> str:
+def _markdown_table(rows: list[dict[str, Any]], k: int, seeds: list[int], note: str,
+                    k_pid: int | None = None) -> str:
     head = "| env | controller | deployed | n | " + " | ".join(t for _, t, _ in METRICS) + " |"
     sep = "|" + "---|" * (4 + len(METRICS))
     lines = [head, sep]
@@ -883,7 +886,8 @@ def _markdown_table(rows: list[dict[str, Any]], k: int, seeds: list[int], note: 
     text = "\n".join(lines)
     text += (f"\n\n{k} deterministic evaluation episodes per run and deployment (episode seeds "
              f"{seeds[0]}…{seeds[-1]}). RL rows: mean ± 95 % Student-t half-width over training seeds "
-             f"(n runs, each the mean of its {k} episodes); PID rows: over the {k} episode seeds. "
+             f"(n runs, each the mean of its {k} episodes)"
+             + (f"; PID rows: over {k_pid} episode seeds (n = episodes). " if k_pid else ". ") +
              "Cost = 1 ms simulator steps with the true end-effector point inside an obstacle.\n")
     if note:
         text += f"\n{note}\n"
