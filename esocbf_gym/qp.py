@@ -67,6 +67,9 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+_INF = math.inf
+_EMPTY = np.empty(0)
+_SIGN_TOL = 1e-12  # relative round-off allowance of KKT multiplier signs in polish_active_set
 
 
 class QPStatus:
@@ -167,58 +170,81 @@ def project_one_row_box(
     KKT: ``2(u − u0) − λ a − μ_lb + μ_ub = 0`` gives ``u(t) = clip(u0 + t a, lb, ub)`` with
     ``t = λ/2 ≥ 0``. ``g(t) = aᵀu(t) − b`` is continuous, nondecreasing and piecewise linear
     (each ``a_i clip(u0_i + t a_i)`` is nondecreasing in t), with breakpoints where a component
-    enters or leaves its bounds. If ``g(0) ≥ 0`` the answer is ``clip(u0)`` (λ = 0); otherwise
-    it is the smallest root of g, found exactly by sorting the ≤ 2n breakpoints, accumulating
-    the slope ``Σ_{free i} a_i²`` over them (O(n log n)) and solving on the bracketing segment,
-    followed by one Newton polish on the final free set to remove summation round-off.
+    enters or leaves its bounds. If ``g(0) ≥ 0`` the answer is ``clip(u0)`` (λ = 0); if
+    ``max_box aᵀu < b`` (Remark 1) there is none; otherwise it is the smallest root of g: the
+    ≤ 2n breakpoints are sorted and swept with the running slope ``Σ_{free i} a_i²``
+    (O(n log n)), the root is solved on the bracketing segment, and one Newton step on the
+    final free set removes summation round-off.
     """
-    uc = np.clip(u0, lb, ub)
-    g0 = float(a @ uc) - b
-    if g0 >= 0.0:
-        return uc
-    if box_row_max(a, lb, ub) < b:
+    out = _one_row_box(u0.tolist(), a.tolist(), float(b), lb.tolist(), ub.tolist())
+    return None if out is None else np.array(out)
+
+
+def _one_row_box(
+    u0: list[float], a: list[float], b: float, lb: list[float], ub: list[float]
+) -> list[float] | None:
+    """:func:`project_one_row_box` on Python lists: for n ≈ 7 a scalar sweep beats ~30 numpy
+    calls of per-call overhead by a wide margin (measured: ~8 µs against ~60 µs)."""
+    g = -b
+    gmax = -b
+    gabs = abs(b)  # scale of the sum for the round-off allowance of the feasibility check
+    s0 = 0.0
+    events: list[tuple[float, float]] = []
+    for ui, ai, lo, hi in zip(u0, a, lb, ub):
+        if ai == 0.0:
+            continue
+        g += ai * (lo if ui < lo else (hi if ui > hi else ui))
+        if ai > 0.0:
+            gmax += ai * hi
+            gabs += abs(ai * hi)
+            t_in, t_out = (lo - ui) / ai, (hi - ui) / ai
+        else:
+            gmax += ai * lo
+            gabs += abs(ai * lo)
+            t_in, t_out = (hi - ui) / ai, (lo - ui) / ai
+        if t_out > 0.0:  # free for some t > 0
+            a2 = ai * ai
+            if t_in <= 0.0:
+                s0 += a2
+            else:
+                events.append((t_in, a2))
+            if t_out < _INF:
+                events.append((t_out, -a2))
+    if g >= 0.0:
+        return [lo if ui < lo else (hi if ui > hi else ui) for ui, lo, hi in zip(u0, lb, ub)]
+    if gmax < -1e-13 * gabs:
         return None
-    nz = a != 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_lb = (lb - u0) / a
-        t_ub = (ub - u0) / a
-    t_in = np.where(nz, np.minimum(t_lb, t_ub), np.inf)
-    t_out = np.where(nz, np.maximum(t_lb, t_ub), np.inf)
-    a2 = a * a
-    s0 = float(a2[(t_in <= 0.0) & (t_out > 0.0)].sum())
-    times = np.concatenate((t_in, t_out))
-    deltas = np.concatenate((a2, -a2))
-    keep = (times > 0.0) & (times < np.inf)
-    times, deltas = times[keep], deltas[keep]
-    order = np.argsort(times, kind="stable")
-    times, deltas = times[order], deltas[order]
-    # slope of g on each segment [τ_{k-1}, τ_k] (τ_{-1} = 0) and g at each breakpoint
-    slopes = np.empty(times.size + 1)
-    slopes[0] = s0
-    np.cumsum(deltas, out=slopes[1:])
-    slopes[1:] += s0
-    g_at = g0 + np.cumsum(slopes[:-1] * np.diff(times, prepend=0.0))
-    hit = np.flatnonzero(g_at >= 0.0)
-    if hit.size:
-        k = int(hit[0])
-        t_prev = float(times[k - 1]) if k else 0.0
-        g_prev = float(g_at[k - 1]) if k else g0
-        t = t_prev - g_prev / float(slopes[k])
-    else:
-        t_last = float(times[-1]) if times.size else 0.0
-        g_last = float(g_at[-1]) if times.size else g0
-        s_end = float(slopes[-1])
-        # s_end ≈ 0: g is flat beyond the last breakpoint, so the (feasible) root is that
-        # vertex and g_last < 0 is round-off
-        t = t_last - g_last / s_end if s_end > 1e-14 * float(a2.sum()) else t_last
-    u = np.clip(u0 + t * a, lb, ub)
-    g = float(a @ u) - b
+    events.sort()
+    t, s = 0.0, s0
+    t_root = None
+    for te, d in events:
+        g_next = g + s * (te - t)
+        if g_next >= 0.0:
+            # root inside [t, te]; a slope that is round-off of zero means g jumps there
+            t_root = t - g / s if s > 0.0 and g_next > g else te
+            break
+        g, t, s = g_next, te, s + d
+    if t_root is None:
+        # past the last breakpoint every coordinate is saturated: u is the maximising vertex
+        # (feasible since gmax ≥ 0); the slope there is round-off of zero
+        t_root = t - g / s if s > 1e-12 * s0 and s > 0.0 else t
+    u = [_clip1(ui + t_root * ai, lo, hi) for ui, ai, lo, hi in zip(u0, a, lb, ub)]
+    g = -b
+    for ui, ai in zip(u, a):
+        g += ai * ui
     if g < 0.0:
-        free = (u > lb) & (u < ub) & nz
-        s = float(a2[free].sum())
+        s = 0.0
+        for ui, ai, lo, hi in zip(u, a, lb, ub):
+            if ai != 0.0 and lo < ui < hi:
+                s += ai * ai
         if s > 0.0:
-            u = np.clip(u0 + (t - g / s) * a, lb, ub)
+            t_root -= g / s
+            u = [_clip1(ui + t_root * ai, lo, hi) for ui, ai, lo, hi in zip(u0, a, lb, ub)]
     return u
+
+
+def _clip1(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
 
 
 def ldp_project(u0: FloatArray, G: FloatArray, h: FloatArray) -> FloatArray | None:
@@ -264,67 +290,104 @@ def polish_active_set(
     lb: FloatArray,
     ub: FloatArray,
     guess_tol: float = 1e-6,
-    kkt_tol: float = 1e-9,
+    kkt_tol: float = 1e-11,
+    *,
+    span: FloatArray | None = None,
+    row_scale: FloatArray | None = None,
 ) -> FloatArray | None:
     r"""Exact optimum of ``min ‖u − u0‖² s.t. A u ≥ b, lb ≤ u ≤ ub`` on the active set of ``u``.
 
     ``u`` is an approximate solution (an interior-point answer). Its active set is guessed —
-    rows with ``A_j u − b_j ≤ tol (1 + |b_j|)``, bounds within ``tol`` (relative) — for
-    ``tol = guess_tol·{1e-3, 1, 1e2}`` in turn, and on each guess the equality-constrained
+    rows with ``A_j u − b_j ≤ tol·s_j`` (row scale ``s_j = Σ_i |A_ji| span_i + |b_j|``),
+    bounds within ``tol·span_i`` (``span_i = 1 + max(|lb_i|, |ub_i|)``) — for
+    ``tol = guess_tol·{1, 1e-3, 1e2}`` in turn, and on each guess the equality-constrained
     projection is solved in closed form (``u_F = u0_F + A_Fᵀ ν`` with
-    ``A_F A_Fᵀ ν = b_act − A_fixed u_fixed − A_F u0_F``; rows whose ν comes out negative are
-    dropped once). A candidate is returned only if it satisfies every KKT condition to
-    ``kkt_tol`` (primal feasibility, row multipliers ``λ = 2ν ≥ 0``, bound multipliers of the
-    right sign), which makes it *the* optimum of this strictly convex problem; guessing wrong
-    can only cost a rejection. None when no guess verifies (keep ``u``).
+    ``A_F A_Fᵀ ν = b_act − A_act u_fixed-part``; rows whose ν comes out negative are dropped
+    once). A candidate is returned only if it satisfies every KKT condition — primal
+    feasibility to ``kkt_tol`` (relative to the row and box scales), row multipliers
+    ``λ = 2ν ≥ 0`` and bound multipliers of the right sign to round-off — which makes it
+    *the* optimum of this strictly convex problem; a wrong guess can only cost a rejection.
+    None when no guess verifies (keep ``u``). ``span``/``row_scale`` may be passed precomputed
+    (``_box_span``, ``_row_scale``) by callers on a hot path.
     """
-    span = 1.0 + np.maximum(np.abs(lb), np.abs(ub))
-    span = np.where(np.isfinite(span), span, 1.0)
-    scale_b = 1.0 + np.abs(b)
+    if span is None:
+        span = _box_span(lb, ub)
+    rs = _row_scale(A, b, span) if row_scale is None else row_scale
     r_u = A @ u - b
-    for tol in (guess_tol * 1e-3, guess_tol, guess_tol * 1e2):
-        at_lb = u - lb <= tol * span
-        at_ub = (ub - u <= tol * span) & ~at_lb
-        act = r_u <= tol * scale_b
+    d_lb, d_ub = u - lb, ub - u
+    for tol in (guess_tol, guess_tol * 1e-3, guess_tol * 1e2):
+        at_lb = d_lb <= tol * span
+        at_ub = (d_ub <= tol * span) & ~at_lb
+        act = np.flatnonzero(r_u <= tol * rs)
         for _ in range(2):
-            x, nu, ok = _kkt_candidate(u0, A, b, lb, ub, at_lb, at_ub, act, span, scale_b, kkt_tol)
-            if ok:
+            x, nu = _kkt_candidate(u0, A, b, lb, ub, at_lb, at_ub, act, span, rs, kkt_tol)
+            if nu is None:
                 return x
-            if nu is None or not np.any(nu < 0.0):
+            if nu.size == 0 or nu.min() >= 0.0:
                 break
-            rows = np.flatnonzero(act)
-            act = act.copy()
-            act[rows[nu < 0.0]] = False
+            act = act[nu >= 0.0]  # drop rows the guess wrongly held active, retry once
     return None
 
 
-def _kkt_candidate(u0, A, b, lb, ub, at_lb, at_ub, act, span, scale_b, kkt_tol):
-    """Projection onto the guessed active set and its KKT verdict (see polish_active_set)."""
-    fixed = at_lb | at_ub
-    free = ~fixed
+def _box_span(lb: FloatArray, ub: FloatArray) -> FloatArray:
+    """Per-coordinate magnitude ``1 + max(|lb|, |ub|)`` (1 where a bound is infinite)."""
+    span = 1.0 + np.maximum(np.abs(lb), np.abs(ub))
+    span[~np.isfinite(span)] = 1.0
+    return span
+
+
+def _row_scale(A: FloatArray, b: FloatArray, span: FloatArray) -> FloatArray:
+    """Floating-point scale of ``A_j u − b_j`` over the box: ``Σ_i |A_ji| span_i + |b_j|``.
+
+    Row tolerances are relative to it, so a row of norm 1e-3 is held to the same geometric
+    accuracy in u as a row of norm 30 (a tolerance relative to |b| alone is not).
+    """
+    rs = np.abs(A) @ span
+    rs += np.abs(b)
+    return rs
+
+
+def _kkt_candidate(u0, A, b, lb, ub, at_lb, at_ub, act, span, rs, kkt_tol):
+    """Projection onto a guessed active set: (x, None) if it verifies KKT, else (x, ν)."""
     x = np.where(at_lb, lb, np.where(at_ub, ub, u0))
-    nu = np.zeros(int(act.sum()))
-    if nu.size:
+    nu = _EMPTY
+    if act.size:
+        free = ~(at_lb | at_ub)
         if not free.any():
-            return x, None, False  # multipliers undetermined without free coordinates
+            return x, _EMPTY  # multipliers undetermined without free coordinates
         Aa = A[act]
         Af = Aa[:, free]
-        rhs = b[act] - Aa[:, fixed] @ x[fixed] - Af @ u0[free]
-        nu, *_ = np.linalg.lstsq(Af @ Af.T, rhs, rcond=None)
-        x[free] = u0[free] + Af.T @ nu
-        if np.any(nu < -kkt_tol * (1.0 + np.abs(nu).max())):
-            return x, nu, False
-    grad = 2.0 * (x - u0) - (2.0 * (A[act].T @ nu) if nu.size else 0.0)
-    gscale = kkt_tol * (1.0 + np.abs(grad).max())
-    ok = not (
-        np.any(grad[at_lb] < -gscale)
-        or np.any(grad[at_ub] > gscale)
-        or np.any(np.abs(grad[~(at_lb | at_ub)]) > gscale)
-        or np.any(x < lb - kkt_tol * span)
-        or np.any(x > ub + kkt_tol * span)
-        or np.any(A @ x - b < -kkt_tol * scale_b)
-    )
-    return np.clip(x, lb, ub), nu, ok
+        rhs = b[act] - Aa @ x  # x_free = u0_free here, so this is b − A_fixed x_fixed − A_F u0_F
+        if act.size == 1:
+            den = float(Af[0] @ Af[0])
+            if den <= 0.0:
+                return x, _EMPTY
+            nu = rhs / den
+        else:
+            gram = Af @ Af.T
+            try:
+                nu = np.linalg.solve(gram, rhs)
+            except np.linalg.LinAlgError:
+                nu = np.linalg.lstsq(gram, rhs, rcond=None)[0]
+        x[free] += Af.T @ nu
+        # multiplier signs are checked at round-off level: a row wrongly held active shows up
+        # as a slightly negative ν, and accepting it would pin u to that row
+        if nu.min() < -_SIGN_TOL * (1.0 + float(np.abs(nu).max())):
+            return x, nu
+        grad = 2.0 * (x - u0 - Aa.T @ nu)
+    else:
+        grad = 2.0 * (x - u0)
+    gs = _SIGN_TOL * (1.0 + float(np.abs(grad).max()))
+    # bound multipliers μ_lb = grad ≥ 0 at lower bounds, μ_ub = −grad ≥ 0 at upper bounds;
+    # grad on free coordinates is zero by construction
+    if (at_lb & (grad < -gs)).any() or (at_ub & (grad > gs)).any():
+        return x, _EMPTY
+    ptol = kkt_tol * span
+    if ((x < lb - ptol) | (x > ub + ptol)).any():
+        return x, _EMPTY
+    if (A @ x - b < -kkt_tol * rs).any():
+        return x, _EMPTY
+    return np.minimum(np.maximum(x, lb), ub), None
 
 
 # ============================================================================================
@@ -338,8 +401,8 @@ class SafetyQP:
         n_rows: number of constraint rows K (≥ 0), fixed for the object's life.
         lb, ub: torque box (N·m), scalars or (n,); ``lb ≤ ub``.
         solver: a qpsolvers backend name (``qpsolvers.available_solvers``), or ``"fast"`` /
-            ``"exact"`` for the built-in exact solvers only (one-row fast path, then the NNLS
-            least-distance solver).
+            ``"exact"`` (synonyms) for the built-in exact solvers only: the one-row fast path
+            (always on for these names), then the NNLS least-distance solver.
         fast_path: try the exact one-row solver before the backend.
         slack_weight: w of the relaxed problem ``‖u − u_nom‖² + w‖s‖²``.
         piqp_api: ``"auto"`` (default) or ``"native"`` use PIQP's dense solver directly (set
@@ -350,9 +413,11 @@ class SafetyQP:
             qpsolvers ``solve_problem`` keyword arguments).
         strict: raise :class:`QPSolverError` instead of relaxing/braking on backend failure.
         brake: default braking torque used when :meth:`solve` gets none (zeros if None).
-        feas_tol: relative row tolerance ``|A_j u − b_j| ≤ feas_tol (1 + |b_j|)`` for "satisfied".
-        accept_tol: relative violation above which a backend's "solved" answer is rejected.
-        active_tol: relative tolerance of the :attr:`QPResult.active` mask.
+        feas_tol: row j counts as satisfied when ``A_j u − b_j ≥ −feas_tol·s_j`` with the row
+            scale ``s_j = Σ_i |A_ji| (1 + max(|lb_i|, |ub_i|)) + |b_j|``.
+        accept_tol: violation (relative to ``s_j``, and to the box size for bounds) above which
+            a backend's "solved" answer is rejected.
+        active_tol: ``A_j u − b_j ≤ active_tol·s_j`` marks row j active.
         intervene_tol: N·m threshold of :attr:`QPResult.intervened`.
         fast_path_max_rows: at most this many violated rows are tried by the fast path.
         polish: refine backend answers with :func:`polish_active_set` (exact when the
@@ -435,6 +500,10 @@ class SafetyQP:
         if np.any(lo > hi):
             raise ValueError(f"lb must be <= ub elementwise, got lb={lo}, ub={hi}")
         self.lb[:], self.ub[:] = lo, hi
+        self._lbl, self._ubl = self.lb.tolist(), self.ub.tolist()
+        span = self._span = _box_span(self.lb, self.ub)
+        self._lb_accept = self.lb - self.accept_tol * span
+        self._ub_accept = self.ub + self.accept_tol * span
 
     def set_box(self, lb: ArrayLike, ub: ArrayLike) -> None:
         """Change the torque box (validated; backend data updated)."""
@@ -526,27 +595,36 @@ class SafetyQP:
                 f"expected u_nom {(n,)}, A {(k, n)}, b {(k,)}; got {u_nom.shape}, {A.shape}, "
                 f"{b.shape}"
             )
-        if not (np.isfinite(u_nom).all() and np.isfinite(A).all() and np.isfinite(b).all()):
+        # one finiteness test for all inputs: NaN and ±inf propagate through the sums
+        if not math.isfinite(float(u_nom.sum()) + float(A.sum()) + float(b.sum())):
             return self._brake_result(
                 QPStatus.INVALID_INPUT, u_nom, A, b, brake, t_start, "non-finite u_nom, A or b"
             )
 
-        uc = np.clip(u_nom, self.lb, self.ub, out=self._uc)
+        uc = np.maximum(u_nom, self.lb, out=self._uc)
+        np.minimum(uc, self.ub, out=uc)
         if k == 0:
-            return self._result(uc.copy(), QPStatus.UNCONSTRAINED, "clip", 0, u_nom, A, b, t_start)
-        tol = self.feas_tol * (1.0 + np.abs(b))
-        resid = A @ uc - b
-        if np.all(resid >= -tol):
-            return self._result(uc.copy(), QPStatus.UNCONSTRAINED, "clip", 0, u_nom, A, b, t_start)
+            return self._result(uc.copy(), QPStatus.UNCONSTRAINED, "clip", 0, u_nom, b[:0], b[:0],
+                                t_start)  # fmt: skip
+        rs = _row_scale(A, b, self._span)
+        tol = rs * self.feas_tol
+        resid = A @ uc
+        resid -= b
+        if (resid >= -tol).all():
+            return self._result(uc.copy(), QPStatus.UNCONSTRAINED, "clip", 0, u_nom, resid, rs,
+                                t_start)  # fmt: skip
 
         message = ""
-        row_max = _rows_box_max(A, self.lb, self.ub)
-        feasible_rows = bool(np.all(row_max - b >= -tol))
-        if feasible_rows:
-            if self.fast_path or self.solver in BUILTIN_SOLVERS:
-                u = self._fast(u_nom, A, b, resid, tol)
-                if u is not None:
-                    return self._result(u, QPStatus.FAST_PATH, "fast_path", 0, u_nom, A, b, t_start)
+        infeasible = False
+        if self.fast_path or self.solver in BUILTIN_SOLVERS:
+            u, resid_u, infeasible = self._fast(u_nom, A, b, resid, tol)
+            if u is not None:
+                return self._result(u, QPStatus.FAST_PATH, "fast_path", 0, u_nom, resid_u, rs,
+                                    t_start)  # fmt: skip
+        if not infeasible:
+            row_gap = _rows_box_max(A, self.lb, self.ub) - b
+            infeasible = bool((row_gap < -tol).any())
+        if not infeasible:
             try:
                 u, iters, name, message = self._backend(u_nom, A, b)
             except Exception as exc:  # backend bugs must not end an episode
@@ -554,11 +632,12 @@ class SafetyQP:
                     raise QPSolverError(f"{self.solver} raised: {exc!r}") from exc
                 u, iters, name, message = None, None, self.solver, f"backend raised: {exc!r}"
             if u is not None:
-                return self._result(u, QPStatus.OPTIMAL, name, iters, u_nom, A, b, t_start)
+                return self._result(u, QPStatus.OPTIMAL, name, iters, u_nom, A @ u - b, rs,
+                                    t_start)  # fmt: skip
             if self.strict:
                 raise QPSolverError(f"{self.solver} failed: {message}")
         else:
-            bad = np.flatnonzero(row_max - b < -tol).tolist()
+            bad = np.flatnonzero(_rows_box_max(A, self.lb, self.ub) - b < -tol).tolist()
             message = f"rows {bad} infeasible with the box (Remark 1 check)"
 
         try:
@@ -566,7 +645,8 @@ class SafetyQP:
         except Exception as exc:
             u, iters, name, msg_r = None, None, self.solver, f"relaxed QP raised: {exc!r}"
         if u is not None:
-            return self._result(u, QPStatus.RELAXED, name, iters, u_nom, A, b, t_start, message)
+            return self._result(u, QPStatus.RELAXED, name, iters, u_nom, A @ u - b, rs,
+                                t_start, message)  # fmt: skip
         if self.strict:
             raise QPSolverError(f"relaxed QP failed: {msg_r}; {message}")
         return self._brake_result(
@@ -578,17 +658,25 @@ class SafetyQP:
     # ---------------------------------------------------------------------------- paths
     def _fast(
         self, u_nom: FloatArray, A: FloatArray, b: FloatArray, resid: FloatArray, tol: FloatArray
-    ) -> FloatArray | None:
+    ) -> tuple[FloatArray | None, FloatArray | None, bool]:
+        """Exact one-row solutions for the violated rows; (u, A u − b, infeasible)."""
         violated = np.flatnonzero(resid < -tol)
         if violated.size > 1:
             # most violated (by distance to the hyperplane) first: the likeliest binding row
-            dist = -resid[violated] / np.maximum(np.linalg.norm(A[violated], axis=1), 1e-300)
+            dist = -resid[violated] / np.maximum(np.sqrt(np.einsum("ij,ij->i", A[violated],
+                                                                   A[violated])), 1e-300)
             violated = violated[np.argsort(-dist, kind="stable")]
-        for j in violated[: self.fast_path_max_rows]:
-            u = project_one_row_box(u_nom, A[j], float(b[j]), self.lb, self.ub)
-            if u is not None and np.all(A @ u - b >= -tol):
-                return u
-        return None
+        u0 = u_nom.tolist()
+        for j in violated[: self.fast_path_max_rows].tolist():
+            ul = _one_row_box(u0, A[j].tolist(), float(b[j]), self._lbl, self._ubl)
+            if ul is None:
+                return None, None, True  # row j alone is infeasible with the box (Remark 1)
+            u = np.array(ul)
+            r = A @ u
+            r -= b
+            if (r >= -tol).all():
+                return u, r, False
+        return None, None, False
 
     def _backend(
         self, u_nom: FloatArray, A: FloatArray, b: FloatArray
@@ -617,7 +705,7 @@ class SafetyQP:
             if status.name == "PIQP_MAX_ITER_REACHED":
                 # usable only if the polish proves it optimal
                 u = self._accept(uc + solver.result.x, A, b)
-                u = None if u is None else polish_active_set(u, u_nom, A, b, self.lb, self.ub)
+                u = None if u is None else self._polish(u, u_nom, A, b)
                 if u is not None:
                     return u, iters, "piqp", ""
             if status.name != "PIQP_SOLVED":
@@ -641,7 +729,7 @@ class SafetyQP:
         if u is None:
             return None, iters, self.solver, f"{self.solver}: answer not finite or infeasible"
         if self.polish:
-            polished = polish_active_set(u, u_nom, A, b, self.lb, self.ub)
+            polished = self._polish(u, u_nom, A, b)
             if polished is not None:
                 u = polished
         return u, iters, self.solver, ""
@@ -660,7 +748,7 @@ class SafetyQP:
             lb1 = np.concatenate((self.lb, [0.0]))
             ub1 = np.concatenate((self.ub, [np.inf]))
             resid = A @ uc - b
-            tol = self.feas_tol * (1.0 + np.abs(b))
+            tol = self.feas_tol * _row_scale(A, b, self._span)
             for j in np.argsort(resid, kind="stable")[: self.fast_path_max_rows]:
                 if resid[j] >= -tol[j]:
                     break
@@ -719,6 +807,14 @@ class SafetyQP:
             x = np.asarray(sol.x, dtype=float)
         return np.clip(uc + x[:n], self.lb, self.ub), iters, self.solver, ""
 
+    def _polish(
+        self, u: FloatArray, u_nom: FloatArray, A: FloatArray, b: FloatArray
+    ) -> FloatArray | None:
+        return polish_active_set(
+            u, u_nom, A, b, self.lb, self.ub, span=self._span,
+            row_scale=_row_scale(A, b, self._span),
+        )  # fmt: skip
+
     def _stacked(self, A: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Rows and box as one system ``G u ≥ h`` (infinite bounds dropped)."""
         eye = np.eye(self.n)
@@ -729,15 +825,15 @@ class SafetyQP:
 
     def _accept(self, u: FloatArray | None, A: FloatArray, b: FloatArray) -> FloatArray | None:
         """Backend answer if finite and feasible to ``accept_tol``, clipped into the box."""
-        if u is None or not np.all(np.isfinite(u)):
+        if u is None or not math.isfinite(float(u.sum())):
             return None
-        span = 1.0 + np.maximum(np.abs(self.lb), np.abs(self.ub))
-        span = np.where(np.isfinite(span), span, 1.0)
-        if np.any(u < self.lb - self.accept_tol * span) or np.any(u > self.ub + self.accept_tol * span):
+        if (u < self._lb_accept).any() or (u > self._ub_accept).any():
             return None
-        if np.any(A @ u - b < -self.accept_tol * (1.0 + np.abs(b))):
+        r = A @ u
+        r -= b
+        if (r < -self.accept_tol * _row_scale(A, b, self._span)).any():
             return None
-        return np.clip(u, self.lb, self.ub)
+        return np.minimum(np.maximum(u, self.lb), self.ub)
 
     # ---------------------------------------------------------------------------- results
     def _result(
@@ -747,17 +843,20 @@ class SafetyQP:
         solver: str,
         iterations: int | None,
         u_nom: FloatArray,
-        A: FloatArray,
-        b: FloatArray,
+        resid: FloatArray,
+        rs: FloatArray,
         t_start: float,
         message: str = "",
     ) -> QPResult:
-        resid = A @ u - b
-        slack = float(max(0.0, -float(resid.min()))) if resid.size else 0.0
-        active = resid <= self.active_tol * (1.0 + np.abs(b))
-        with np.errstate(invalid="ignore"):
-            dev = float(np.linalg.norm(u - u_nom))
-        intervened = not (dev <= self.intervene_tol)  # NaN u_nom counts as intervened
+        """Package ``u`` with ``resid = A u − b`` and the row scales ``rs`` (_row_scale)."""
+        worst = -float(resid.min()) if resid.size else 0.0
+        slack = worst if worst > 0.0 else 0.0
+        if not math.isfinite(worst):
+            slack = math.inf  # non-finite A or b: the violation is unknown
+        active = resid <= self.active_tol * rs
+        d = u - u_nom
+        dev2 = float(d @ d)
+        intervened = not (dev2 <= self.intervene_tol**2)  # NaN u_nom counts as intervened
         return QPResult(
             u=u,
             status=status,
@@ -785,11 +884,10 @@ class SafetyQP:
             message += "; brake torque invalid, using the default brake"
             u = self._default_brake
         u = np.clip(u, self.lb, self.ub)
-        with np.errstate(invalid="ignore"):
-            res = self._result(u, status, "brake", None, u_nom, A, b, t_start, message)
-        if not np.isfinite(res.slack):
-            res.slack = math.inf
-        return res
+        with np.errstate(invalid="ignore", over="ignore"):
+            resid = A @ u - b
+            rs = _row_scale(A, b, self._span)
+            return self._result(u, status, "brake", None, u_nom, resid, rs, t_start, message)
 
 
 def solve_safety_qp(
@@ -830,7 +928,9 @@ def _rows_box_max(A: FloatArray, lb: FloatArray, ub: FloatArray) -> FloatArray:
 
 
 def _iterations(sol: Any) -> int | None:
-    info = getattr(sol, "extras", {}).get("info") if isinstance(getattr(sol, "extras", None), dict) else None
+    """Iteration count from a qpsolvers Solution when the backend reports one (PIQP does)."""
+    extras = getattr(sol, "extras", None)
+    info = extras.get("info") if isinstance(extras, dict) else None
     it = getattr(info, "iter", None)
     return int(it) if it is not None else None
 

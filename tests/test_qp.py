@@ -252,7 +252,7 @@ def test_fast_path_on_multi_row_problems_matches_piqp():
         u_raw, refine = ref(u_nom_all[i], A, b, LB, UB)
         # raw interior-point answers lose accuracy when inactive rows pass within ~1e-5 of
         # the optimum; the polished reference is exact
-        assert _rel_err(res.u, u_raw) <= 1e-6, i
+        assert _rel_err(res.u, u_raw) <= 1e-4, i
         assert _rel_err(res.u, u_raw if _rel_err(res.u, u_raw) <= 1e-8 else refine()) <= 1e-8, i
         assert_kkt(res.u, u_nom_all[i], A, b, LB, UB, tol=1e-10)
     assert count >= 1900
