@@ -31,7 +31,7 @@ START_MODES = ("hold", "pass", "relaxed")
 """What the filter does while ĥ(x̂) ≤ 0 at the start of an episode (Theorem 1 needs ĥ(x̂₀) > 0)."""
 
 INVALID_ACTION_MODES = ("raise", "safe")
-DISCRETIZATIONS = ("zoh", "euler")
+DISCRETIZATIONS = ("foh", "zoh", "euler")
 Z3_INITS = ("zero", "gravity")
 MASS_MATRIX_AT = ("measured", "estimate")
 
@@ -88,7 +88,7 @@ class FilterConfig:
     | k1, k2 | 1/s | class-K gains of the HOCBF (eq. 21) |
     | delay | s | input delay l_p; > 0 selects the predictive ESO (eq. 22); None: the env's |
     | margin | – | "paper" (γ of eq. 20/26 added to the radius, eq. 28), "sound", "none" |
-    | discretization | – | "zoh" (exact, default) or "euler" (the paper's forward Euler) |
+    | discretization | – | "foh" (default: predictive first-order hold of q, 2nd order in dt), "zoh", or "euler" (the paper's) |
     | z3_init | – | ẑ3(0): "zero" (paper) or "gravity" (−M⁻¹G, Remark 2) |
     | solver | – | a qpsolvers backend name (default "piqp"), or "fast" for the exact path only |
     | fast_path | – | use the exact one-row solver when it applies (verified against piqp) |
@@ -101,7 +101,10 @@ class FilterConfig:
     | observe_estimates | – | append ẑ2 and ẑ3 to the observation |
     | mass_matrix_at | – | M⁻¹u of the ESO at the measured q ("measured", eq. 11) or at ẑ1 |
     | mu1, mu2 | kg·m² | bounds of M(q) eigenvalues (Property 1), used by the PESO bound eq. 26 |
-    | accel_limit_scale | – | add rows |M⁻¹u + ẑ3| ≤ scale·q̈max (the robot's reflex limits, beyond the paper); 0 disables |
+    | margin_rate | 1/s | the margin's envelope decays no faster than e^{−rate·t} (None: min(k1, k2); 0: off) |
+    | accel_limit_scale | – | joint-limit rows (beyond the paper): |q̈̂| ≤ scale·q̈max with q̈̂ = M⁻¹u + ẑ3 + β2ω²z̃1; 0 disables all joint-limit rows |
+    | velocity_limit_scale | – | and the velocity CBF d/dt ẑ2 ≤ gain·(scale·q̇max − ẑ2) (and its mirror); 0 disables it |
+    | velocity_limit_gain | 1/s | class-K gain of that velocity CBF |
     """
 
     omega: tuple[float, ...] = PAPER_OMEGA1
@@ -112,7 +115,7 @@ class FilterConfig:
     k2: float = 5.0
     delay: float | None = None
     margin: str = "paper"
-    discretization: str = "zoh"
+    discretization: str = "foh"
     z3_init: str = "zero"
     solver: str = "piqp"
     fast_path: bool = True
@@ -120,13 +123,16 @@ class FilterConfig:
     brake_gain: float = 20.0
     hold_gain: float = 100.0
     start: str = "pass"
-    max_hold_time: float = 2.0
+    max_hold_time: float = 5.0
     on_invalid_action: str = "raise"
     observe_estimates: bool = False
     mass_matrix_at: str = "measured"
     mu1: float = 1.0
     mu2: float = 10.0
-    accel_limit_scale: float = 0.9
+    accel_limit_scale: float = 0.8
+    velocity_limit_scale: float = 0.9
+    velocity_limit_gain: float = 10.0
+    margin_rate: float | None = None
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -164,7 +170,11 @@ class FilterConfig:
         s(self, "mass_matrix_at", _choice("mass_matrix_at", self.mass_matrix_at, MASS_MATRIX_AT))
         s(self, "mu1", _float("mu1", self.mu1, positive=True))
         s(self, "mu2", _float("mu2", self.mu2, positive=True))
+        if self.margin_rate is not None:
+            s(self, "margin_rate", _float("margin_rate", self.margin_rate, nonneg=True))
         s(self, "accel_limit_scale", _float("accel_limit_scale", self.accel_limit_scale, nonneg=True))
+        s(self, "velocity_limit_scale", _float("velocity_limit_scale", self.velocity_limit_scale, nonneg=True))
+        s(self, "velocity_limit_gain", _float("velocity_limit_gain", self.velocity_limit_gain, positive=True))
         if self.mu2 < self.mu1:
             raise ValueError(f"FilterConfig.mu2 ({self.mu2}) must be >= mu1 ({self.mu1})")
         if self.margin == "sound" and self.delta_d is None:

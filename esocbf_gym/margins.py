@@ -102,6 +102,29 @@ def model_lipschitz(model: Any) -> np.ndarray:
     return joint_lipschitz(origins, model.ee_position(q))
 
 
+def rate_limited(table: MarginTable, rate: float, dt: float) -> MarginTable:
+    """The smallest envelope m_env ≥ m that decays no faster than e^{−rate·t}.
+
+    The paper's γ decays at the observer's rate ω, much faster than the barrier's class-K
+    gains; its curvature then enters ĥ̈ as −2ṁ² − 2(r+m)m̈ and the HOCBF row demands large
+    torques far from any obstacle. m_env(t_k) = max_j≤k m(t_j) e^{−rate (t_k − t_j)} is still an
+    upper bound (so every guarantee of m carries over) with |ṁ| ≤ rate·m where it is active.
+    """
+    if rate <= 0:
+        return table
+    m = table.m
+    t = np.arange(m.shape[0]) * dt
+    # e^{−rate t_k} · cummax(m_j e^{rate t_j}), shifted by t_end to stay in floating range
+    scale = np.exp(rate * (t - t[-1]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        env = np.maximum.accumulate(m * scale) / scale
+    env = np.where(np.isfinite(env), env, m)
+    decaying = env > m * (1.0 + 1e-12) + 1e-15
+    m_dot = np.where(decaying, -rate * env, table.m_dot)
+    m_ddot = np.where(decaying, rate**2 * env, table.m_ddot)
+    return MarginTable(env, m_dot, m_ddot, table.vel_bound)
+
+
 def zero_margin_table(n: int) -> MarginTable:
     z = np.zeros(1)
     return MarginTable(z, z.copy(), z.copy(), np.zeros((1, n)))

@@ -189,13 +189,23 @@ class JointTargetPD(gym.Wrapper):
     per joint with `bandwidth` ω (rad/s; the wrist's high values reject the env's default
     disturbance). Explicit `kp` (1/s²) / `kd` (1/s) override them.
 
+    Anti-windup (``reset_on_intervention=True``, default): when the torque actually applied, u_a,
+    differs from the PD's (the filter underneath intervened — ``info["safety_filter"]["intervened"]``,
+    u_a = ``u_safe`` — or the PD's own output saturated), the setpoint is re-initialised so that the
+    PD would have produced u_a (bumpless transfer): q̇_sp ← q̇_est, q_sp ← q + K_p⁻¹ M(q)⁻¹(u_a − G(q)).
+    Without it the setpoint keeps running towards the target while the filter holds or brakes the
+    arm, and the accumulated error becomes a saturated torque step — and a reflex stop — the moment
+    the filter lets go; resetting to q_sp ← q instead drops the part of the error that was holding
+    the arm against the (unmodelled) disturbance, which is a torque step as well.
+
     Parameters
     ----------
     target : "offset" (default): the action is an offset (rad) from the episode's initial
         measured posture q(0), in ±`offset_range`; "absolute": the posture itself, in the spec's
         joint range [q_min, q_max].
 
-    Adds ``info["joint_pd"] = {"target", "setpoint" (rad), "torque" (N·m), "qd_est" (rad/s)}``.
+    Adds ``info["joint_pd"] = {"target", "setpoint" (rad), "torque" (N·m), "qd_est" (rad/s),
+    "setpoint_reset" (bool)}``.
     """
 
     #: PD bandwidths for the Panda (rad/s), the same split as `PIDController.from_env`.
@@ -216,6 +226,7 @@ class JointTargetPD(gym.Wrapper):
         velocity: str = "fd",
         velocity_tau: float = 0.003,
         gravity: bool = True,
+        reset_on_intervention: bool = True,
     ) -> None:
         super().__init__(env)
         spec = getattr(env.unwrapped, "safety_spec", None)
@@ -252,6 +263,7 @@ class JointTargetPD(gym.Wrapper):
 
         self._model = PinocchioRobotModel(spec.model_path, spec.ee_frame)
         self.gravity = bool(gravity)
+        self.reset_on_intervention = bool(reset_on_intervention)
         w = self._per_joint(bandwidth, "bandwidth")
         self.kp = self._per_joint(kp, "kp") if kp is not None else w**2
         self.kd = self._per_joint(kd, "kd") if kd is not None else 2.0 * w
@@ -327,17 +339,27 @@ class JointTargetPD(gym.Wrapper):
         u = self._model.mass_matrix(q) @ acc
         if self.gravity:
             u += self._model.gravity(q)
-        u = np.clip(u, self.torque_low, self.torque_high)
-        obs, reward, terminated, truncated, info = self.env.step(u)
+        u_clipped = np.clip(u, self.torque_low, self.torque_high)
+        saturated = not np.array_equal(u_clipped, u)
+        obs, reward, terminated, truncated, info = self.env.step(u_clipped)
         q_new = self._measured_q(obs)
         fd = (q_new - q) / self.dt
         self._qd = self._qd + self._alpha * (fd - self._qd)
         self._q = q_new
         if self.velocity_mode == "eso":
             self._eso_v = self._eso_velocity(info)
+        sf = info.get("safety_filter")
+        reset = self.reset_on_intervention and (saturated or bool(sf is not None and sf.get("intervened", False)))
+        if reset:
+            u_a = np.asarray(sf["u_safe"], dtype=np.float64) if (sf is not None and sf.get("intervened")) \
+                else u_clipped
+            if self.gravity:
+                u_a = u_a - self._model.gravity(q_new)
+            self._sp = q_new + self._model.solve_mass(q_new, u_a) / np.maximum(self.kp, 1e-12)
+            self._sp_v = (self._eso_v if self.velocity_mode == "eso" else self._qd).copy()
         info = dict(info)
-        info["joint_pd"] = {"target": q_target, "setpoint": self._sp.copy(), "torque": u,
-                            "qd_est": np.array(qd, dtype=np.float64)}
+        info["joint_pd"] = {"target": q_target, "setpoint": self._sp.copy(), "torque": u_clipped,
+                            "qd_est": np.array(qd, dtype=np.float64), "setpoint_reset": reset}
         return obs, reward, terminated, truncated, info
 
 

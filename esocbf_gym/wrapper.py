@@ -70,12 +70,13 @@ import gymnasium as gym
 import numpy as np
 
 from esocbf_gym.barriers import SphereBarrier, velocity_error_robustness
-from esocbf_gym.bounds import PaperBound, PredictiveBound, SoundBound, m_delta_bar
+from esocbf_gym.bounds import PaperBound, PredictiveBound, SoundBound, m_delta_bar, sampling_hold_bound
 from esocbf_gym.config import FilterConfig
 from esocbf_gym.margins import (
     MarginTable,
     model_lipschitz,
     paper_margin_table,
+    rate_limited,
     sound_margin_table,
     zero_margin_table,
 )
@@ -215,6 +216,14 @@ class ESOCBFSafetyFilter(gym.Wrapper):
 
         if accel_limits is None and spec is not None:
             accel_limits = getattr(spec, "qdd_max", None)
+        self._qdd_max = None if accel_limits is None else np.asarray(accel_limits, float)
+        self._qd_max = None if spec is None else getattr(spec, "qd_max", None)
+        if cfg.margin == "sound":
+            if cfg.discretization == "euler":
+                raise ValueError("FilterConfig.margin='sound' needs discretization 'foh' or 'zoh' (the bound does not cover Euler)")
+            need = self._qdd_max if cfg.discretization == "foh" else self._qd_max
+            if need is None:
+                raise ValueError("margin='sound' needs the joint acceleration limits (accel_limits, rad/s²) for the sampling term")
         self._accel_rows = accel_limits is not None and cfg.accel_limit_scale > 0
         K = len(self.radii)
         n_rows = K + (2 * n if self._accel_rows else 0)
@@ -223,6 +232,11 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             if qdd.shape != (n,) or np.any(~(qdd > 0)):
                 raise ValueError(f"accel_limits must be {n} positive values (rad/s²), got {accel_limits!r}")
             self._qdd_lim = cfg.accel_limit_scale * qdd
+            qd_max = getattr(spec, "qd_max", None) if spec is not None else None
+            self._qd_lim = None if (qd_max is None or cfg.velocity_limit_scale <= 0) else \
+                cfg.velocity_limit_scale * np.asarray(qd_max, float)
+            self._lo = np.zeros(n)
+            self._hi = np.zeros(n)
         self._A = np.zeros((n_rows, n))
         self._b = np.zeros(n_rows)
         self.qp = SafetyQP(n, n_rows, -tau, tau, solver=cfg.solver, fast_path=cfg.fast_path,
@@ -248,6 +262,7 @@ class ESOCBFSafetyFilter(gym.Wrapper):
         self._q_k: np.ndarray | None = None
         self._q_hold: np.ndarray | None = None
         self._phase = "start"
+        self._hold_expired = False
 
     # ------------------------------------------------------------------ configuration
     def _set_obstacles(self, obstacles: Any) -> None:
@@ -292,11 +307,14 @@ class ESOCBFSafetyFilter(gym.Wrapper):
                 bound = PredictiveBound(self.omega, cfg.beta, cfg.delta, cfg.delay, m_delta=m_delta, eps0=eps0)
             else:
                 bound = PaperBound(self.omega, cfg.beta, cfg.delta, eps0=eps0)
-            tab = bound.tabulate(self.dt, T)
-            return paper_margin_table(tab, n)
-        bound = SoundBound(self.omega, cfg.beta, cfg.delta, cfg.delta_d, eps0_bar=eps0)
-        tab = bound.tabulate(self.dt, T)
-        return sound_margin_table(tab, self._rho)
+            table = paper_margin_table(bound.tabulate(self.dt, T), n)
+        else:
+            q_hold = sampling_hold_bound(cfg.discretization, self.dt, qdot_max=self._qd_max,
+                                         qddot_max=self._qdd_max)
+            bound = SoundBound(self.omega, cfg.beta, cfg.delta, cfg.delta_d, eps0_bar=eps0, q_hold=q_hold)
+            table = sound_margin_table(bound.tabulate(self.dt, T), self._rho)
+        rate = min(cfg.k1, cfg.k2) if cfg.margin_rate is None else cfg.margin_rate
+        return rate_limited(table, rate, self.dt)
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -317,6 +335,7 @@ class ESOCBFSafetyFilter(gym.Wrapper):
         self._q_k = q0
         self._q_hold = q0.copy()
         self._phase = "start" if self.config.start != "relaxed" else "active"
+        self._hold_expired = False
         zeros = np.zeros(self.n)
         info = dict(info)
         info["safety_filter"] = self._diag(zeros, zeros, None, "reset", 0.0)
@@ -344,11 +363,7 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             rows.b += velocity_error_robustness(e, terms.J, cfg.beta[0], self.omega, vel_bound)
 
         if self._phase == "start":
-            if self._k >= self._k_peak and np.all(rows.h_hat > 0.0) and np.all(rows.psi1 >= 0.0):
-                self._phase = "active"
-            elif self._k * self.dt >= cfg.max_hold_time:
-                self._phase = "active"
-                self._hold_expired = True
+            self._update_phase(rows, u_nom)
 
         t0 = time.perf_counter()
         brake = self._brake(terms, z1, z2)
@@ -360,7 +375,7 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             else:
                 u, status = np.clip(u_nom, -self.torque_limits, self.torque_limits), "pass"
         else:
-            A, b = self._stack_rows(rows, terms, z3)
+            A, b = self._stack_rows(rows, terms, z2, acc_drift)
             res = self.qp.solve(u_nom, A, b, brake=brake)
             u, status = res.u, res.status
         solve_time = time.perf_counter() - t0
@@ -407,20 +422,45 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             raise ValueError(problem)
         return None
 
-    def _stack_rows(self, rows: Any, terms: Any, z3: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Barrier rows, then (optionally) the acceleration rows −a_max ≤ M⁻¹u + ẑ3 ≤ a_max:
-        q̈ = M⁻¹u + Δd (eq. 8) with Δd estimated by ẑ3, so a reflex-limited robot is not driven
-        into its stop by the filter's own correction (beyond the paper)."""
+    def _update_phase(self, rows: Any, u_nom: np.ndarray | None) -> None:
+        """Leave the start phase once Theorem 1's premise holds (ĥ > 0, ψ1 ≥ 0: x̂ ∈ Ĉ1 ∩ Ĉ2),
+        the margin no longer grows, and the nominal action already meets the rows (so that the
+        hand-over is bumpless); or when max_hold_time has passed (reported as hold_expired)."""
+        ready = self._k >= self._k_peak and np.all(rows.h_hat > 0.0) and np.all(rows.psi1 >= 0.0)
+        if ready and u_nom is not None:
+            uc = np.clip(u_nom, -self.torque_limits, self.torque_limits)
+            ready = bool(np.all(rows.A @ uc >= rows.b))
+        if ready:
+            self._phase = "active"
+        elif self._k * self.dt >= self.config.max_hold_time:
+            self._phase = "active"
+            self._hold_expired = True
+
+    def _stack_rows(self, rows: Any, terms: Any, z2: np.ndarray, drift: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Barrier rows, then (optionally) joint-limit rows lo ≤ M⁻¹u ≤ hi (beyond the paper).
+
+        The estimated joint acceleration is q̈̂ = M⁻¹u + drift with drift = ẑ3 + β2ω²∘z̃1 (the
+        observer's own ẑ2 dynamics, eq. 11). The box is the acceleration limit
+        |q̈̂| ≤ s_a·q̈max and the velocity CBF  q̈̂ ≤ k_v (s_v·q̇max − ẑ2), q̈̂ ≥ −k_v (s_v·q̇max + ẑ2):
+        with them the filter's own correction cannot drive a reflex-limited robot (Franka stops
+        above q̈max or q̇max) into its stop, e.g. by letting a saturated nominal spin a joint in
+        the barrier's null space."""
         if not self._accel_rows:
             return rows.A, rows.b
         K, n = rows.A.shape
-        A, b = self._A, self._b
+        A, b, lo, hi = self._A, self._b, self._lo, self._hi
         A[:K] = rows.A
         b[:K] = rows.b
+        np.negative(self._qdd_lim, out=lo)
+        np.copyto(hi, self._qdd_lim)
+        if self._qd_lim is not None:
+            kv = self.config.velocity_limit_gain
+            np.maximum(lo, -kv * (self._qd_lim + z2), out=lo)
+            np.minimum(hi, kv * (self._qd_lim - z2), out=hi)
         A[K:K + n] = terms.Minv
         np.negative(terms.Minv, out=A[K + n:])
-        np.subtract(-self._qdd_lim, z3, out=b[K:K + n])
-        np.subtract(z3, self._qdd_lim, out=b[K + n:])
+        np.subtract(lo, drift, out=b[K:K + n])
+        np.subtract(drift, hi, out=b[K + n:])
         return A, b
 
     def _brake(self, terms: Any, z1: np.ndarray, z2: np.ndarray) -> np.ndarray:
@@ -455,5 +495,6 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             "solve_time_s": float(solve_time),
             "z_hat": self.observer.z_hat.copy(),
             "phase": self._phase,
+            "hold_expired": self._hold_expired,
             "t": self._k * self.dt,
         }
