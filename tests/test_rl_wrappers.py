@@ -180,3 +180,54 @@ def test_joint_target_pd_validation(reach_env_id):
         env.reset(seed=0)  # no filter inside: no ESO estimate to read
     with pytest.raises(ValueError, match="safety_spec"):
         JointTargetPD(gym.make("Pendulum-v1"))
+
+
+class _HoldThenPass(gym.Wrapper):
+    """Stands in for the filter's start phase: holds the arm at q(0) for `hold` steps (reporting an
+    intervention, like ESOCBFSafetyFilter does), then passes the torque through."""
+
+    def __init__(self, env, hold):
+        super().__init__(env)
+        self.hold = hold
+        from esocbf_gym.robot_model import PinocchioRobotModel
+
+        spec = env.unwrapped.safety_spec
+        self.model = PinocchioRobotModel(spec.model_path, spec.ee_frame)
+
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        self.k, self.q0 = 0, info["q_true"].copy()
+        self.q, self.qd = info["q_true"].copy(), np.zeros(7)
+        return obs, info
+
+    def step(self, action):
+        u_nom = np.asarray(action, float)
+        if self.k < self.hold:  # test double: may use the true state
+            u = self.model.gravity(self.q) - self.model.mass_matrix(self.q) @ (400 * (self.q - self.q0) + 40 * self.qd)
+        else:
+            u = u_nom
+        self.k += 1
+        obs, r, term, trunc, info = self.env.step(u)
+        self.q, self.qd = info["q_true"].copy(), info["qd_true"].copy()
+        info["safety_filter"] = {"intervened": self.k <= self.hold, "u_safe": u, "u_nom": u_nom}
+        return obs, r, term, trunc, info
+
+
+def test_joint_target_pd_bumpless_after_intervention(reach_env_id):
+    """While the arm is held, the PD's setpoint must not run away (anti-windup): no torque step and
+    no reflex stop when the hold ends."""
+    env = JointTargetPD(_HoldThenPass(gym.make(reach_env_id), hold=400))
+    env.reset(seed=2)
+    target = np.array([0.3, -0.3, 0.3, 0.3, -0.3, 0.3, 0.3])
+    applied = []
+    for _ in range(1200):
+        _, _, term, _, info = env.step(target)
+        assert not term, info["reflex"]
+        applied.append(info["applied_torque"].copy())
+    jump = np.abs(np.diff(np.array(applied), axis=0))[395:405].max(axis=0)
+    # The only step allowed is the setpoint's bounded acceleration feed-forward M(q) q''_sp
+    # (|q''_sp| <= max_accel * q''_max), as at the start of any episode; a wound-up setpoint
+    # (0.3 rad of error) would saturate the box instead.
+    pd = env
+    bound = np.abs(pd._model.mass_matrix(pd._q)) @ pd.accel_limit + 1.0
+    assert np.all(jump < bound), (jump, bound)
