@@ -348,7 +348,8 @@ class ESOCBFSafetyFilter(gym.Wrapper):
         cfg = self.config
         z = self.observer.z_hat
         z1, z2, z3 = z[0], z[1], z[2]
-        z1_err = self._q_k - z1
+        # z̃1 of eq. 11, or z̄1 = z_p − ẑ1 of eq. 22 for the PESO (its ẑ1 runs l_p ahead of q)
+        z1_err = self.observer.innovation(self._q_k)
         a = z2 + self._beta1_omega * z1_err
         terms = self.model.compute(z1, a)
 
