@@ -101,6 +101,7 @@ class FilterConfig:
     | observe_estimates | – | append ẑ2 and ẑ3 to the observation |
     | mass_matrix_at | – | M⁻¹u of the ESO at the measured q ("measured", eq. 11) or at ẑ1 |
     | mu1, mu2 | kg·m² | bounds of M(q) eigenvalues (Property 1), used by the PESO bound eq. 26 |
+    | report_timing | – | put the measured QP time in info (False: 0.0, so that info is deterministic, e.g. for check_env) |
     | margin_rate | 1/s | the margin's envelope decays no faster than e^{−rate·t} (None: min(k1, k2); 0: off) |
     | accel_limit_scale | – | joint-limit rows (beyond the paper): |q̈̂| ≤ scale·q̈max with q̈̂ = M⁻¹u + ẑ3 + β2ω²z̃1; 0 disables all joint-limit rows |
     | velocity_limit_scale | – | and the velocity CBF d/dt ẑ2 ≤ gain·(scale·q̇max − ẑ2) (and its mirror); 0 disables it |
@@ -133,6 +134,7 @@ class FilterConfig:
     velocity_limit_scale: float = 0.9
     velocity_limit_gain: float = 10.0
     margin_rate: float | None = None
+    report_timing: bool = True
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -165,6 +167,8 @@ class FilterConfig:
         s(self, "start", _choice("start", self.start, START_MODES))
         s(self, "max_hold_time", _float("max_hold_time", self.max_hold_time, nonneg=True))
         s(self, "on_invalid_action", _choice("on_invalid_action", self.on_invalid_action, INVALID_ACTION_MODES))
+        if not isinstance(self.report_timing, bool):
+            raise ValueError(f"FilterConfig.report_timing must be true or false, got {self.report_timing!r}")
         if not isinstance(self.observe_estimates, bool):
             raise ValueError(f"FilterConfig.observe_estimates must be true or false, got {self.observe_estimates!r}")
         s(self, "mass_matrix_at", _choice("mass_matrix_at", self.mass_matrix_at, MASS_MATRIX_AT))

@@ -104,7 +104,7 @@ def _as_obstacles(obstacles: Any) -> tuple[np.ndarray, np.ndarray]:
     return np.array(centers), np.array(radii)
 
 
-class ESOCBFSafetyFilter(gym.Wrapper):
+class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Filters a torque action into the closest safe torque (paper eqs. 11, 21, 28).
 
     Parameters
@@ -151,7 +151,10 @@ class ESOCBFSafetyFilter(gym.Wrapper):
         horizon_s: float = _DEFAULT_HORIZON_S,
         **overrides: Any,
     ) -> None:
-        super().__init__(env)
+        # Only plain arguments are recorded (env.spec re-creation, check_env); a robot model or a
+        # callable cannot be deep-copied and is not needed for envs with a safety_spec.
+        gym.utils.RecordConstructorArgs.__init__(self, config=config, horizon_s=horizon_s, **overrides)
+        gym.Wrapper.__init__(self, env)
         cfg = self._resolve_config(config, overrides)
         self.config = cfg
         spec = getattr(env.unwrapped, "safety_spec", None)
@@ -493,9 +496,91 @@ class ESOCBFSafetyFilter(gym.Wrapper):
             "psi1": rows.psi1.copy() if rows is not None else np.full(K, np.nan),
             "gamma": float(margin),
             "qp_status": status,
-            "solve_time_s": float(solve_time),
+            "solve_time_s": float(solve_time) if self.config.report_timing else 0.0,
             "z_hat": self.observer.z_hat.copy(),
             "phase": self._phase,
             "hold_expired": self._hold_expired,
             "t": self._k * self.dt,
+        }
+
+    # ------------------------------------------------------------------ benchmark support
+    def _bench_parts(self) -> dict[str, Any]:
+        """Callables timing the filter's parts on a recorded state (esocbf_gym.bench).
+
+        ``load(rec)`` puts the inputs of one recorded step in place (untimed); each part then
+        does exactly what ``step`` does for it. Parts overwrite the filter's buffers: use it on
+        a filter whose episode is over.
+        """
+        st: dict[str, Any] = {}
+        o = self.observer
+
+        def clone():
+            if isinstance(o, PredictiveESO):
+                c = PredictiveESO(o.omega, o.beta, o.dt, o.delay, discretization=o.discretization,
+                                  robot_model=self.model)
+            else:
+                c = ESO(o.omega, o.beta, o.dt, discretization=o.discretization, robot_model=self.model)
+            c.set_state(o.z_hat)
+            return c
+
+        obs_m, obs_e = clone(), clone()
+
+        def load(r: dict[str, Any]) -> None:
+            self.observer.set_state(r["z"])
+            self._k = r["k"]
+            self._q_k = r["q"]
+            st.update(r)
+            z = self.observer.z_hat
+            st["z1_err"] = self.observer.innovation(r["q"])
+            st["a"] = z[1] + self._beta1_omega * st["z1_err"]
+            st["drift"] = z[2] + self._beta2_omega2 * st["z1_err"]
+            st["terms"] = self.model.compute(z[0], st["a"])
+            st["margin"] = self._margins.at(r["k"])
+            st["rows"] = self.barrier.rows(st["terms"].p, st["terms"].J, st["terms"].JMinv, st["terms"].Jdot_v,
+                                           st["a"], st["drift"], *st["margin"][:3])
+            st["Ab"] = self._stack_rows(st["rows"], st["terms"], z[1], st["drift"])
+
+        def observer_measured() -> None:
+            obs_m.update(st["q"], st["u"])
+
+        def observer_estimate() -> None:
+            obs_e.update(st["q"], st["u"], minv_u=st["terms"].solve(st["u"]))
+
+        def bound() -> None:
+            self._margins.at(st["k"])
+
+        def model() -> None:
+            z = self.observer.z_hat
+            self.model.compute(z[0], st["a"])
+
+        def rows() -> None:
+            t = st["terms"]
+            m, md, mdd, _ = st["margin"]
+            r = self.barrier.rows(t.p, t.J, t.JMinv, t.Jdot_v, st["a"], st["drift"], m, md, mdd)
+            self._stack_rows(r, t, self.observer.z_hat[1], st["drift"])
+
+        def qp() -> None:
+            A, b = st["Ab"]
+            t = st["terms"]
+            z = self.observer.z_hat
+            brake = self._brake(t, z[0], z[1])
+            self.qp.solve(st["u_nom"], A, b, brake=brake)
+
+        return {
+            "order": ["observer_measured", "observer_estimate", "bound", "model", "rows", "qp"],
+            "labels": {
+                "observer_measured": "observer update, M⁻¹u at measured q (2nd crba)",
+                "observer_estimate": "observer update, M⁻¹u from the factor at ẑ1",
+                "bound": "bound (margin look-up)",
+                "model": "robot model terms (M, M⁻¹, JM⁻¹, p, J, J̇v)",
+                "rows": "barrier + joint-limit rows",
+                "qp": "QP solve (incl. brake torque)",
+            },
+            "load": load,
+            "observer_measured": observer_measured,
+            "observer_estimate": observer_estimate,
+            "bound": bound,
+            "model": model,
+            "rows": rows,
+            "qp": qp,
         }

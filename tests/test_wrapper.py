@@ -1,0 +1,224 @@
+"""ESOCBFSafetyFilter: construction, info contract, input handling, episode state, and the
+paper scenario's safety claims (issue 4)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import esocbf_gym  # noqa: F401  (registers the envs)
+from esocbf_gym import ESOCBFSafetyFilter, FilterConfig
+from esocbf_gym.agents import PIDController
+from esocbf_gym.evaluation import rollout
+from esocbf_gym.exceptions import SolverNotAvailableError
+from esocbf_gym.robot_model import PinocchioRobotModel
+
+CONTRACT_KEYS = {"u_nom", "u_safe", "intervened", "h_hat", "psi1", "gamma", "qp_status", "solve_time_s", "z_hat"}
+PAPER_OMEGAS = [(20, 10, 20, 10, 5, 5, 5), (25, 15, 25, 15, 10, 10, 10), (30, 20, 30, 20, 15, 15, 15),
+                (35, 25, 35, 25, 20, 20, 20)]
+PAPER_DELTAS = [(203.0, 87.0, 12.0), (189.0, 80.0, 10.0), (178.0, 75.0, 8.0), (167.0, 70.0, 5.0)]
+
+
+def _filtered(env_kwargs=None, **overrides):
+    env = gym.make("esocbf_gym/PandaObstacle-v0", **(env_kwargs or {}))
+    return ESOCBFSafetyFilter(env, **overrides)
+
+
+def _short(**env_kwargs):
+    # A short scenario (reference motion without the 3 s rest) for fast tests of the mechanics.
+    kw = dict(reference_start=0.5, reference_duration=1.0, episode_duration=1.0)
+    kw.update(env_kwargs)
+    return kw
+
+
+def test_info_has_exactly_the_contract_keys_and_cost_passes_through():
+    env = _filtered(_short())
+    obs, info = env.reset(seed=0)
+    assert CONTRACT_KEYS <= set(info["safety_filter"])
+    pid = PIDController.from_env(env)
+    for _ in range(20):
+        action, _ = pid.predict(obs)
+        obs, _, _, _, info = env.step(action)
+        sf = info["safety_filter"]
+        assert CONTRACT_KEYS <= set(sf)
+        assert sf["z_hat"].shape == (3, 7)
+        assert sf["u_safe"].shape == (7,) and np.all(np.isfinite(sf["u_safe"]))
+        assert np.all(np.abs(sf["u_safe"]) <= env.torque_limits + 1e-12)
+        assert info["cost"] in (0.0, 1.0)
+    # the env's own cost is passed through unchanged
+    raw = env.unwrapped
+    assert info["cost"] == (1.0 if raw.h_true() < 0 else 0.0)
+
+
+def test_constructed_from_env_alone_matches_spec():
+    env = _filtered()
+    spec = env.unwrapped.safety_spec
+    np.testing.assert_array_equal(env.torque_limits, spec.torque_limits)
+    assert env.dt == spec.dt
+    np.testing.assert_allclose(env.centers[0], spec.obstacles[0].center)
+    assert env.config.delay == 0.0
+    assert type(env.observer).__name__ == "ESO"
+    delayed = _filtered({"action_delay": 0.015})
+    assert type(delayed.observer).__name__ == "PredictiveESO"
+    assert delayed.observer.delay_steps == 15
+
+
+def test_paper_scenario_unfiltered_violates_filtered_does_not():
+    env = gym.make("esocbf_gym/PandaObstacle-v0")
+    pid = PIDController.from_env(env)
+    raw, _ = rollout(env, pid, seed=0)
+    assert raw.violations > 0
+    fenv = _filtered()
+    stats, rec = rollout(fenv, PIDController.from_env(fenv), seed=0, record=True)
+    assert stats.violations == 0, stats
+    assert stats.reflex == "", stats.reflex
+    assert stats.steps == 7500
+    assert stats.interventions > 0
+    assert stats.fallback_steps == 0
+    # once active, ĥ of the estimate never goes below zero (Theorem 1's invariance)
+    active = np.array(rec["qp_status"]) != "pass"
+    assert np.all(rec["h_hat"][active] > -1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("omega", PAPER_OMEGAS, ids=[f"omega{i + 1}" for i in range(4)])
+@pytest.mark.parametrize("delta", PAPER_DELTAS, ids=[f"delta{i + 1}" for i in range(4)])
+def test_every_paper_omega_delta_is_safe(omega, delta):
+    d, big, small = delta
+    limits = [big] * 4 + [small] * 3
+    env = _filtered({"torque_limits": limits}, omega=omega, delta=d)
+    stats, _ = rollout(env, PIDController.from_env(env), seed=0)
+    assert stats.violations == 0, stats
+    assert stats.reflex == "", stats.reflex
+
+
+def test_action_delay_with_predictive_eso_is_safe():
+    env = _filtered({"action_delay": 0.015}, omega=(20, 10, 20, 5, 5, 10, 10))
+    stats, _ = rollout(env, PIDController.from_env(env), seed=0)
+    assert stats.violations == 0, stats
+    assert stats.reflex == "", stats.reflex
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "env_kwargs",
+    [
+        {"obstacle_center": [0.30, 0.02, 0.47], "reference_via": [0.30, 0.02, 0.47]},
+        {"obstacle_radius": 0.04},
+        {"disturbance": [9.0, 9.0, 9.0, 9.0, 3.0, 3.0, 3.0]},
+        {"disturbance": {"type": "sinusoid", "amplitude": [3.0] * 4 + [1.0] * 3, "frequency": 0.5}},
+        {"action_delay": 0.010},
+    ],
+    ids=["moved-obstacle", "bigger-obstacle", "1.5x-disturbance", "sinusoid", "delay-10ms"],
+)
+def test_safe_within_assumptions(env_kwargs):
+    omega = (20, 10, 20, 5, 5, 10, 10) if "action_delay" in env_kwargs else (20, 10, 20, 10, 5, 5, 5)
+    env = _filtered(env_kwargs, omega=omega)
+    stats, _ = rollout(env, PIDController.from_env(env), seed=1)
+    assert stats.violations == 0, stats
+    assert stats.reflex == "", stats.reflex
+
+
+def test_invalid_actions():
+    env = _filtered(_short())
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(6))
+    with pytest.raises(ValueError, match="non-finite"):
+        env.step(np.array([np.nan] + [0.0] * 6))
+    safe = _filtered(_short(), on_invalid_action="safe")
+    safe.reset(seed=0)
+    _, _, _, _, info = safe.step(np.full(7, np.inf))
+    sf = info["safety_filter"]
+    assert sf["qp_status"] == "invalid_input"
+    assert np.all(np.isfinite(sf["u_safe"]))
+
+
+def test_nan_observation_names_the_field():
+    env = _filtered(_short())
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"q\[\[2\]\]"):
+        env._extract_q(np.array([0, 0, np.nan, 0, 0, 0, 0.0]))
+
+
+@pytest.mark.parametrize(
+    "overrides, field",
+    [({"omega": -1.0}, "omega"), ({"beta": (1, 1, 2)}, "beta"), ({"k1": 0}, "k1"), ({"margin": "tight"}, "margin"),
+     ({"margin": "sound"}, "delta_d"), ({"omegaa": 3}, "omegaa"), ({"start": "later"}, "start")],
+)
+def test_invalid_config_fails_at_construction(overrides, field):
+    with pytest.raises(ValueError, match=field):
+        _filtered(_short(), **overrides)
+
+
+def test_unknown_solver_names_pip():
+    with pytest.raises(SolverNotAvailableError, match="pip install"):
+        _filtered(_short(), solver="osqp_not_a_solver")
+
+
+def test_yaml_config_strict(tmp_path):
+    p = tmp_path / "f.yaml"
+    p.write_text("omega: [20, 10, 20, 10, 5, 5, 5]\ndelta: 189\n")
+    cfg = FilterConfig.from_yaml(p)
+    assert cfg.delta == 189.0
+    p.write_text("omega: 20\ndeltaa: 1\n")
+    with pytest.raises(ValueError, match="deltaa"):
+        FilterConfig.from_yaml(p)
+
+
+def test_reset_clears_episode_state_and_filters_share_nothing():
+    a, b = _filtered(_short()), _filtered(_short())
+    pa, pb = PIDController.from_env(a), PIDController.from_env(b)
+    s1, r1 = rollout(a, pa, seed=3, record=True)
+    # run b differently, then compare a second episode of a with the first
+    rollout(b, pb, seed=4, max_steps=50)
+    s2, r2 = rollout(a, pa, seed=3, record=True)
+    assert s1 == s2
+    np.testing.assert_array_equal(r1["z_hat"], r2["z_hat"])
+    assert a.observer is not b.observer and a.qp is not b.qp
+    _, info = a.reset(seed=0)
+    assert info["safety_filter"]["t"] == 0.0
+    np.testing.assert_allclose(info["safety_filter"]["z_hat"][1:], 0.0)
+
+
+def test_observe_estimates_extends_observation_space():
+    env = _filtered(_short(), observe_estimates=True, report_timing=False)
+    assert env.observation_space.shape == (21,)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    obs, *_ = env.step(np.zeros(7))
+    np.testing.assert_array_equal(obs[7:14], env.observer.z_hat[1])
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(env, skip_render_check=True)
+
+
+def test_infeasible_qp_falls_back_without_exception():
+    # Torque limits so small that no row can be met once the obstacle is close: relaxed QP.
+    env = _filtered(_short(obstacle_center=[0.43, 0.0, 0.575], reference_via=[0.43, 0.0, 0.575],
+                           torque_limits=[87, 87, 87, 87, 12, 12, 12]), start="relaxed", margin="none",
+                    accel_limit_scale=0.0)
+    env.qp.set_box(-np.full(7, 1e-3), np.full(7, 1e-3))
+    env.reset(seed=0)
+    statuses = set()
+    for _ in range(200):
+        _, _, term, trunc, info = env.step(np.zeros(7))
+        statuses.add(info["safety_filter"]["qp_status"])
+        assert np.all(np.isfinite(info["safety_filter"]["u_safe"]))
+        if term or trunc:
+            break
+    assert statuses & {"relaxed", "fallback_brake", "unconstrained", "fast_path", "optimal"}
+
+
+def test_foreign_env_needs_its_arguments():
+    env = gym.make("Pendulum-v1")
+    with pytest.raises(ValueError, match="robot_model"):
+        ESOCBFSafetyFilter(env)
+    from esocbf_gym.envs.spec import MODEL_PATH
+
+    model = PinocchioRobotModel.from_mjcf(MODEL_PATH, "ee")
+    with pytest.raises(ValueError, match="obstacles"):
+        ESOCBFSafetyFilter(env, robot_model=model)
+    with pytest.raises(ValueError, match="torque_limits"):
+        ESOCBFSafetyFilter(env, robot_model=model, obstacles=[([0.3, 0, 0.5], 0.02)])
