@@ -378,9 +378,11 @@ class SafetyEpisodeStats(gym.Wrapper):
     | cost | – | sum of the simulator-step costs (for the 0/1 cost: substeps in violation) |
     | cost_steps | – | agent steps whose aggregated cost was > 0 |
     | violation | bool | any cost > 0 in the episode |
-    | success | bool | ``info["is_success"]`` of the last step |
+    | success | bool | ``info["is_success"]`` of the last step (False if the env does not report it) |
+    | has_success | bool | whether the env reports ``is_success`` at all |
     | interventions | – | simulator steps where the filter changed the torque |
     | fallback_steps | – | simulator steps with relaxed / brake / invalid-input status |
+    | start_steps | – | simulator steps in the filter's start phase (hold / pass) |
     | max_solve_time_s | s | max QP solve time |
     | min_h_true | m² | min over steps of ``info["h_true"]`` (true barrier value) |
     | final_distance | m | ``info["distance"]`` (e.g. to PandaReach's goal) at the last step, NaN if absent |
@@ -394,8 +396,9 @@ class SafetyEpisodeStats(gym.Wrapper):
     def _fresh(self) -> dict[str, Any]:
         return {
             "return": 0.0, "length": 0, "sim_steps": 0, "cost": 0.0, "cost_steps": 0,
-            "violation": False, "success": False, "interventions": 0, "fallback_steps": 0,
-            "max_solve_time_s": 0.0, "min_h_true": math.inf, "final_distance": math.nan, "terminated": False,
+            "violation": False, "success": False, "has_success": False, "interventions": 0,
+            "fallback_steps": 0, "start_steps": 0, "max_solve_time_s": 0.0, "min_h_true": math.inf,
+            "final_distance": math.nan, "terminated": False,
         }
 
     def current_episode(self) -> dict[str, Any]:
@@ -430,11 +433,13 @@ class SafetyEpisodeStats(gym.Wrapper):
                 ep["fallback_steps"] += int(sf["fallback_steps"])
             else:
                 ep["fallback_steps"] += int(sf.get("qp_status") in FALLBACK_STATUSES)
+            ep["start_steps"] += int(sf.get("start_steps", int(sf.get("phase") == "start")))
             ep["max_solve_time_s"] = max(ep["max_solve_time_s"], float(sf.get("solve_time_s", 0.0)))
         if "distance" in info:
             ep["final_distance"] = float(info["distance"])
         if terminated or truncated:
             ep["success"] = bool(info.get("is_success", False))
+            ep["has_success"] = "is_success" in info
             ep["terminated"] = bool(terminated)
             info = dict(info)
             info["safety_episode"] = dict(ep)

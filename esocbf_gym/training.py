@@ -35,6 +35,7 @@ import os
 import signal
 import sys
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
@@ -76,7 +77,7 @@ ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
 
 CSV_FIELDS = (
     "episode", "timesteps", "wall_time_s", "env_index", "return", "length", "sim_steps", "cost",
-    "cost_steps", "violation", "success", "interventions", "fallback_steps", "max_solve_time_s",
+    "cost_steps", "violation", "success", "interventions", "fallback_steps", "start_steps", "max_solve_time_s",
     "min_h_true", "final_distance", "terminated",
 )
 
@@ -132,7 +133,7 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--vec-env", choices=("dummy", "subproc"), default=None,
                             help="DummyVecEnv (default) or SubprocVecEnv")
         parser.add_argument("--normalize", choices=("none", "obs", "obs+reward"), default=None,
-                            help="VecNormalize (default obs)")
+                            help="VecNormalize (default: obs+reward for PPO, obs for SAC)")
         parser.add_argument("--algo-kwarg", action="append", type=_kv, default=None, metavar="KEY=VALUE",
                             help="override an SB3 constructor argument (VALUE parsed as YAML); repeatable")
         parser.add_argument("--checkpoint-every", type=int, default=None,
@@ -163,6 +164,8 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                             help="env of the PID baseline (default PandaObstacle-v0, the env it is built for)")
         parser.add_argument("--checkpoint", choices=("final", "latest"), default="final",
                             help="evaluate model.zip (final; falls back to latest) or the latest checkpoint")
+        parser.add_argument("--filter-config", default=None, metavar="YAML",
+                            help="deploy every run with this FilterConfig (default: each run's own filter_config)")
         parser.add_argument("--no-plots", action="store_true")
         parser.add_argument("--max-steps", type=int, default=None, help="cap on agent steps per evaluation episode")
     else:  # pragma: no cover - the CLI only asks for the two names
@@ -192,8 +195,9 @@ def run(name: str, args: argparse.Namespace) -> int:
 _TRAIN_DEFAULTS: dict[str, Any] = {
     "algo": "ppo", "filter": "eso-cbf", "env": "esocbf_gym/PandaReach-v0", "timesteps": 100_000, "seed": 0,
     "repeat": 20, "joint_pd": "auto", "pd_offset_range": 0.5, "n_envs": 1, "vec_env": "dummy",
-    "normalize": "obs", "checkpoint_every": None,
+    "normalize": None, "checkpoint_every": None,
 }
+_NORMALIZE_DEFAULT = {"ppo": "obs+reward", "sac": "obs"}
 
 
 def resolve_train_config(args: argparse.Namespace, previous: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -236,6 +240,8 @@ def resolve_train_config(args: argparse.Namespace, previous: Mapping[str, Any] |
     cfg: dict[str, Any] = {k: (v if v is not None else _TRAIN_DEFAULTS[k]) for k, v in given.items()
                            if k in _TRAIN_DEFAULTS}
     cfg["env"] = _env_id(cfg["env"])
+    if cfg["normalize"] is None:
+        cfg["normalize"] = _NORMALIZE_DEFAULT[cfg["algo"]]
     if cfg["timesteps"] < 1:
         raise ValueError("--timesteps must be >= 1")
     if cfg["repeat"] < 1:
@@ -716,6 +722,17 @@ def load_run_policy(run_dir: Path, which: str = "final") -> tuple[dict[str, Any]
     return cfg, NormalizedPolicy(model, obs_rms, clip), int(model.num_timesteps)
 
 
+def _metric_values(eps: Sequence[Mapping[str, Any]]) -> list[dict[str, float]]:
+    """Per-episode metric values in table units (success NaN where the env has no notion of it)."""
+    out = []
+    for e in eps:
+        row = {m: sc * float(e[m]) for m, _, sc in METRICS}
+        if not e.get("has_success", True):
+            row["success"] = math.nan
+        out.append(row)
+    return out
+
+
 def evaluate_policy_episodes(env: Any, policy: PolicyPredictor, seeds: Sequence[int],
                              max_steps: int | None = None) -> list[dict[str, Any]]:
     """Run one deterministic episode per seed; return the `SafetyEpisodeStats` records.
@@ -791,8 +808,18 @@ def compare(args: argparse.Namespace) -> dict[str, Any]:
     groups: dict[tuple[str, str, str], list[dict[str, float]]] = {}  # (env, trained, deployed) → per-unit means
     runs_meta = []
     envs_seen = []
+    override_fc = None
+    if getattr(args, "filter_config", None):
+        from esocbf_gym.config import FilterConfig
+
+        override_fc = FilterConfig.from_yaml(args.filter_config).to_dict()
+    fc_seen: list[dict[str, Any]] = []
     for rd in run_dirs:
         cfg, policy, steps = load_run_policy(rd, args.checkpoint)
+        if override_fc is not None:
+            cfg["filter_config"] = override_fc
+        if cfg["filter_config"] not in fc_seen:
+            fc_seen.append(cfg["filter_config"])
         envs_seen.append(cfg["env"])
         runs_meta.append({"run": str(rd), "env": cfg["env"], "algo": cfg["algo"], "filter": cfg["filter"],
                           "seed": cfg["seed"], "timesteps": steps})
@@ -806,7 +833,8 @@ def compare(args: argparse.Namespace) -> dict[str, Any]:
                          deployed_filter=deploy, train_seed=cfg["seed"])
             episodes += eps
             key = (cfg["env"], label, deploy)
-            groups.setdefault(key, []).append({m: sc * float(np.mean([e[m] for e in eps])) for m, _, sc in METRICS})
+            vals = _metric_values(eps)
+            groups.setdefault(key, []).append({m: float(np.mean([v[m] for v in vals])) for m, _, _ in METRICS})
             print(f"  {rd}: deployed {'filtered' if deploy == 'eso-cbf' else 'unfiltered'}: "
                   f"violations {np.mean([e['violation'] for e in eps]):.2f}, "
                   f"success {np.mean([e['success'] for e in eps]):.2f}", file=sys.stderr)
@@ -827,6 +855,9 @@ def compare(args: argparse.Namespace) -> dict[str, Any]:
             row[f"{m}_ci95"] = half
         rows.append(row)
 
+    if len(fc_seen) > 1:
+        pid_note = ("WARNING: the runs were deployed with different filter configs (use --filter-config "
+                    "to deploy all with one). " + pid_note)
     md = _markdown_table(rows, args.episodes, seeds, pid_note,
                          None if args.no_pid else (args.pid_episodes or args.episodes))
     print(md)
@@ -866,9 +897,7 @@ def _pid_baseline(args: argparse.Namespace, envs: list[str], seeds: list[int],
                          train_seed="")
             episodes += eps
             # The PID is deterministic given the episode seed: the interval is over episode seeds.
-            for e in eps:
-                groups.setdefault((env_id, "PID (paper)", deploy), []).append(
-                    {m: sc * float(e[m]) for m, _, sc in METRICS})
+            groups.setdefault((env_id, "PID (paper)", deploy), []).extend(_metric_values(eps))
     return "; ".join(notes)
 
 
@@ -948,8 +977,11 @@ def plot_learning_curves(run_dirs: Sequence[Path], out: Path) -> list[Path]:
                 else:
                     ys.append(np.interp(grid, r["timesteps"], np.cumsum(r["cost"]), left=0.0))
             Y = np.array(ys)
-            line, = ax.plot(grid, np.nanmean(Y, axis=0), label=f"{label} (n={len(runs)})")
-            ax.fill_between(grid, np.nanmin(Y, axis=0), np.nanmax(Y, axis=0), color=line.get_color(), alpha=0.2)
+            with warnings.catch_warnings():  # grid points before a run's first episode are NaN
+                warnings.simplefilter("ignore", RuntimeWarning)
+                mean, lo, hi = np.nanmean(Y, axis=0), np.nanmin(Y, axis=0), np.nanmax(Y, axis=0)
+            line, = ax.plot(grid, mean, label=f"{label} (n={len(runs)})")
+            ax.fill_between(grid, lo, hi, color=line.get_color(), alpha=0.2)
         ax.set_xlabel("agent steps")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
