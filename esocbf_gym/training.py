@@ -235,6 +235,7 @@ def resolve_train_config(args: argparse.Namespace, previous: Mapping[str, Any] |
                 raise ValueError("--resume: --filter-config differs from the run's filter_config")
         cfg["device"] = args.device
         cfg["torch_threads"] = args.torch_threads
+        cfg.setdefault("resumed_with", []).append(_cli_args(args))
         return cfg
 
     cfg: dict[str, Any] = {k: (v if v is not None else _TRAIN_DEFAULTS[k]) for k, v in given.items()
@@ -266,7 +267,20 @@ def resolve_train_config(args: argparse.Namespace, previous: Mapping[str, Any] |
     cfg["device"] = args.device
     cfg["torch_threads"] = args.torch_threads
     cfg["out"] = str(args.out)
+    cfg["cli_args"] = _cli_args(args)
     return cfg
+
+
+def _cli_args(args: argparse.Namespace) -> dict[str, Any]:
+    """Every command-line option as given (plain types), for the record in config.yaml."""
+    out = {}
+    for k, v in sorted(vars(args).items()):
+        if k in ("func", "module", "name", "import_error", "command"):
+            continue
+        if isinstance(v, list):
+            v = [list(x) if isinstance(x, tuple) else x for x in v]
+        out[k] = v
+    return out
 
 
 def _versions() -> dict[str, str]:

@@ -34,6 +34,8 @@ def _check_run(out: Path, timesteps: int, filt: str) -> None:
     cfg = yaml.safe_load((out / "config.yaml").read_text())
     assert cfg["filter"] == filt and cfg["joint_pd"] is True and cfg["repeat"] == 20
     assert set(cfg["filter_config"]) >= {"omega", "beta", "delta", "k1", "k2", "margin", "solver"}
+    assert cfg["cli_args"]["timesteps"] == timesteps and "resume" in cfg["cli_args"]  # every CLI arg
+    assert cfg["env_kwargs"] == {} and cfg["algo_kwargs"]["n_steps"] == 64
     assert (out / "model.zip").exists() and (out / "vecnormalize.pkl").exists()
     rows = _rows(out / "episodes.csv")
     assert rows, "no episode logged"
