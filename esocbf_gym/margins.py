@@ -43,12 +43,27 @@ class MarginTable:
     m_dot: np.ndarray
     m_ddot: np.ndarray
     vel_bound: np.ndarray  # (T, n)
+    dist_bound: np.ndarray | None = None  # (T, n), bound on |Δd − ẑ3| (sound mode)
 
     def at(self, k: int) -> tuple[float, float, float, np.ndarray]:
         last = self.m.shape[0] - 1
         if k >= last:
             return float(self.m[last]), 0.0, 0.0, self.vel_bound[last]
         return float(self.m[k]), float(self.m_dot[k]), float(self.m_ddot[k]), self.vel_bound[k]
+
+    def error_bounds(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """(γ_v, γ_d) at step k: per-joint bounds on |q̇ − ẑ2| (rad/s) and |Δd − ẑ3| (rad/s²)."""
+        k = min(k, self.vel_bound.shape[0] - 1)
+        return self.vel_bound[k], self.dist_bound[k]
+
+    def last_growth(self) -> int:
+        """First step from which no tabulated bound grows any more (the start phase waits)."""
+        grows = self.m_dot > 0.0
+        if self.dist_bound is not None:
+            grows[1:] |= np.any(np.diff(self.vel_bound, axis=0) > 0, axis=1)
+            grows[1:] |= np.any(np.diff(self.dist_bound, axis=0) > 0, axis=1)
+        idx = np.flatnonzero(grows)
+        return int(idx[-1]) + 1 if idx.size else 0
 
 
 def joint_lipschitz(joint_origins: np.ndarray, ee_point: np.ndarray) -> np.ndarray:
@@ -76,12 +91,13 @@ def paper_margin_table(table: Any, n: int) -> MarginTable:
                        np.asarray(table.gamma_ddot, float), np.zeros((len(table.gamma), n)))
 
 
-def sound_margin_table(table: Any, rho: np.ndarray) -> MarginTable:
-    """m = Σ_k ρ_k γ_q,k(t) from a `bounds.BoundTable` (per-joint position bound and its
-    analytic time derivatives) and the Lipschitz constants ρ (m/rad)."""
-    rho = np.asarray(rho, float)
-    return MarginTable(table.position @ rho, table.position_dot @ rho, table.position_ddot @ rho,
-                       np.asarray(table.velocity, float))
+def sound_error_table(bound: Any, omega: np.ndarray, dt: float, n_steps: int) -> MarginTable:
+    """No margin (the sound rows act on the measured q), and the per-joint bounds
+    γ_v = ω∘φ2 on |q̇ − ẑ2| and γ_d = ω²∘φ3 on |Δd − ẑ3| of a `bounds.SoundBound` on the grid."""
+    t = np.arange(n_steps + 1) * dt
+    phi = np.concatenate([bound.phi(t[i:i + 4096]) for i in range(0, t.size, 4096)])  # (T, 3, n)
+    z = np.zeros(t.size)
+    return MarginTable(z, z.copy(), z.copy(), omega * phi[:, 1], omega**2 * phi[:, 2])
 
 
 def model_lipschitz(model: Any) -> np.ndarray:
@@ -122,7 +138,7 @@ def rate_limited(table: MarginTable, rate: float, dt: float) -> MarginTable:
     decaying = env > m * (1.0 + 1e-12) + 1e-15
     m_dot = np.where(decaying, -rate * env, table.m_dot)
     m_ddot = np.where(decaying, rate**2 * env, table.m_ddot)
-    return MarginTable(env, m_dot, m_ddot, table.vel_bound)
+    return MarginTable(env, m_dot, m_ddot, table.vel_bound, table.dist_bound)
 
 
 def zero_margin_table(n: int) -> MarginTable:

@@ -17,11 +17,22 @@ Per step (control period dt)
 
 Margin modes (`FilterConfig.margin`)
 ------------------------------------
-| mode | margin m(t) | guarantees, under which assumptions |
+| mode | rows | guarantees, under which assumptions |
 |---|---|---|
-| "paper" | γ(δ, t) of eq. 20 (eq. 26 with delay) | the paper's construction; γ bounds a joint-space state-error norm, not metres, and its φ drops the forcing term, so nothing is guaranteed in metres |
-| "sound" | Σ_k ρ_k γ_q,k(t) (per-joint position bound with the δ_d forcing term, times a global Lipschitz constant of p) | if \\|Δd − ẑ3(0)\\| ≤ δ, \\|d/dt Δd\\| ≤ δ_d, q̇(0) = 0 and the QP is feasible: ‖p(q) − p(ẑ1)‖ ≤ m, the barrier on the estimate holds in continuous time (the velocity-error term is added as a robustness term), hence h(q) ≥ 0 |
-| "none" | 0 | a plain HOCBF on the estimates |
+| "paper" | eq. 21 on the estimate ẑ1 with ĥ of eq. 28, margin m(t) = γ(δ, t) of eq. 20 (eq. 26 with the PESO) | the paper's construction. γ bounds a joint-space state-error norm (rad and rad/s mixed), not metres, and its φ drops the forcing term, so it decays to 0 while the true error does not: nothing is guaranteed in metres (measured: small violations when the obstacle or disturbance changes) |
+| "sound" | `robust.RobustSphereBarrier`: the HOCBF of the true h(q) on the measured q, every term the observer supplies (q̇ ≈ ẑ2, Δd ≈ ẑ3) taken at its worst case within the sound bound (bounds.SoundBound with δ_d and the sampling term) | h(q(t)) ≥ 0 in continuous time if \|d/dt Δd\| ≤ δ_d, the initial error is within the bound, q is noise-free, the rows are feasible, and there is no input delay (rejected at construction) |
+| "none" | eq. 21 on the estimate, no margin | a plain HOCBF on the estimates |
+
+The paper-mode margin is replaced by its envelope that decays no faster than e^{−rate·t}
+(`margin_rate`, default min(k1, k2); 0 restores the raw γ): γ decays at the observer's rate
+ω, and its curvature −2ṁ² − 2(r+m)m̈ in ĥ̈ otherwise demands large torques far from any
+obstacle. The envelope is ≥ γ, so it only adds conservatism.
+
+Joint-limit rows (beyond the paper, `accel_limit_scale`, `velocity_limit_scale`): the
+estimated acceleration M⁻¹u + ẑ3 + β2ω²∘z̃1 is kept within scale·q̈max and a velocity CBF keeps ẑ2
+within scale·q̇max, because Franka's reflexes stop the robot above those limits and the
+paper's QP (torque box only) lets a saturated nominal spin a light wrist joint in the
+barrier's null space (measured: a joint-6 acceleration reflex at 5.4 s without these rows).
 
 Start of an episode (`FilterConfig.start`)
 ------------------------------------------
@@ -69,7 +80,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from esocbf_gym.barriers import SphereBarrier, velocity_error_robustness
+from esocbf_gym.barriers import SphereBarrier
 from esocbf_gym.bounds import PaperBound, PredictiveBound, SoundBound, m_delta_bar, sampling_hold_bound
 from esocbf_gym.config import FilterConfig
 from esocbf_gym.margins import (
@@ -77,11 +88,12 @@ from esocbf_gym.margins import (
     model_lipschitz,
     paper_margin_table,
     rate_limited,
-    sound_margin_table,
+    sound_error_table,
     zero_margin_table,
 )
 from esocbf_gym.observer import ESO, PredictiveESO
 from esocbf_gym.qp import SafetyQP
+from esocbf_gym.robust import RobustSphereBarrier, second_order_lipschitz
 from esocbf_gym.robot_model import PinocchioRobotModel, RobotModel
 
 _DEFAULT_HORIZON_S = 10.0
@@ -168,6 +180,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.model = robot_model
         n = int(robot_model.n)
         self.n = n
+        self._rho = self._lipschitz()
 
         # Obstacles given by the user are fixed; those of a safety_spec are re-read at every
         # reset, because a task may move them per episode (PandaReach does).
@@ -207,6 +220,9 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             delay = float(getattr(spec, "action_delay", 0.0)) if spec is not None else 0.0
             cfg = cfg.replace(delay=delay)
         self.config = cfg
+        if cfg.margin == "sound" and delay > 0:
+            raise ValueError("FilterConfig.margin='sound' does not cover an input delay (delay > 0): its bound "
+                             "has no term for the PESO's prediction error; use margin='paper'")
         self.omega = cfg.omega_for(n)
         beta = cfg.beta
 
@@ -245,7 +261,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.qp = SafetyQP(n, n_rows, -tau, tau, solver=cfg.solver, fast_path=cfg.fast_path,
                            slack_weight=cfg.slack_weight)
         self._horizon_steps = max(2, int(round(horizon_s / self.dt)) + 1)
-        self._rho = self._lipschitz()
+        self._sound = cfg.margin == "sound"
         self._beta1_omega = beta[0] * self.omega
         self._beta2_omega2 = beta[1] * self.omega**2
         self._beta1sq_omega2 = beta[0] ** 2 * self.omega**2
@@ -276,6 +292,9 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"the number of obstacles changed from {len(self.radii)} to {len(radii)}")
         self.centers, self.radii = centers, radii
         self.barrier = SphereBarrier(centers, radii, self.config.k1, self.config.k2, n=self.n)
+        if self.config.margin == "sound":
+            self.robust_barrier = RobustSphereBarrier(centers, radii, self.config.k1, self.config.k2, self.n,
+                                                      second_order_lipschitz(self._rho))
 
     @staticmethod
     def _resolve_config(config: Any, overrides: dict[str, Any]) -> FilterConfig:
@@ -315,7 +334,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             q_hold = sampling_hold_bound(cfg.discretization, self.dt, qdot_max=self._qd_max,
                                          qddot_max=self._qdd_max)
             bound = SoundBound(self.omega, cfg.beta, cfg.delta, cfg.delta_d, eps0_bar=eps0, q_hold=q_hold)
-            table = sound_margin_table(bound.tabulate(self.dt, T), self._rho)
+            return sound_error_table(bound, self.omega, self.dt, T)
         rate = min(cfg.k1, cfg.k2) if cfg.margin_rate is None else cfg.margin_rate
         return rate_limited(table, rate, self.dt)
 
@@ -332,8 +351,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._margins = self._margin_table(self.observer.z_hat[2])
         # The start phase lasts at least until the margin stops growing: releasing at t = 0,
         # where the paper's γ(0) = 0, would face γ̇ ≫ 0 and an infeasible row a step later.
-        grows = np.flatnonzero(self._margins.m_dot > 0.0)
-        self._k_peak = int(grows[-1]) + 1 if grows.size else 0
+        self._k_peak = self._margins.last_growth()
         self._k = 0
         self._q_k = q0
         self._q_hold = q0.copy()
@@ -353,18 +371,17 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         z1, z2, z3 = z[0], z[1], z[2]
         # z̃1 of eq. 11, or z̄1 = z_p − ẑ1 of eq. 22 for the PESO (its ẑ1 runs l_p ahead of q)
         z1_err = self.observer.innovation(self._q_k)
-        a = z2 + self._beta1_omega * z1_err
-        terms = self.model.compute(z1, a)
-
-        m, m_dot, m_ddot, vel_bound = self._margins.at(self._k)
-        if cfg.margin == "sound":
-            acc_drift = z3 + (self._beta2_omega2 - self._beta1sq_omega2) * z1_err
+        acc_drift = z3 + self._beta2_omega2 * z1_err
+        m, m_dot, m_ddot, _ = self._margins.at(self._k)
+        if self._sound:
+            # Sound rows live on the measured q (robust.py); M(q) there is also the ESO's eq. 11 M.
+            terms = self.model.compute(self._q_k, z2)
+            vel_b, dist_b = self._margins.error_bounds(self._k)
+            rows = self.robust_barrier.rows(terms.p, terms.J, terms.JMinv, terms.Jdot_v, z2, z3, vel_b, dist_b)
         else:
-            acc_drift = z3 + self._beta2_omega2 * z1_err
-        rows = self.barrier.rows(terms.p, terms.J, terms.JMinv, terms.Jdot_v, a, acc_drift, m, m_dot, m_ddot)
-        if cfg.margin == "sound":
-            e = terms.p[None, :] - self.centers
-            rows.b += velocity_error_robustness(e, terms.J, cfg.beta[0], self.omega, vel_bound)
+            a = z2 + self._beta1_omega * z1_err
+            terms = self.model.compute(z1, a)
+            rows = self.barrier.rows(terms.p, terms.J, terms.JMinv, terms.Jdot_v, a, acc_drift, m, m_dot, m_ddot)
 
         if self._phase == "start":
             self._update_phase(rows, u_nom)
@@ -387,7 +404,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, reward, terminated, truncated, info = self.env.step(u)
         q_next = self._extract_q(obs)
         minv_u = None
-        if cfg.mass_matrix_at == "estimate":
+        if cfg.mass_matrix_at == "estimate" or (self._sound and cfg.mass_matrix_at == "measured"):
             minv_u = terms.solve(u)
         self.observer.update(self._q_k, u, minv_u=minv_u)
         self._q_k = q_next
