@@ -3,6 +3,8 @@ paper scenario's safety claims (issue 4)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -17,12 +19,13 @@ from esocbf_gym.robot_model import PinocchioRobotModel
 CONTRACT_KEYS = {"u_nom", "u_safe", "intervened", "h_hat", "psi1", "gamma", "qp_status", "solve_time_s", "z_hat"}
 PAPER_OMEGAS = [(20, 10, 20, 10, 5, 5, 5), (25, 15, 25, 15, 10, 10, 10), (30, 20, 30, 20, 15, 15, 15),
                 (35, 25, 35, 25, 20, 20, 20)]
+SOUND = FilterConfig.from_yaml(Path(__file__).resolve().parents[1] / "configs" / "sound.yaml")
 PAPER_DELTAS = [(203.0, 87.0, 12.0), (189.0, 80.0, 10.0), (178.0, 75.0, 8.0), (167.0, 70.0, 5.0)]
 
 
-def _filtered(env_kwargs=None, **overrides):
+def _filtered(env_kwargs=None, config=None, **overrides):
     env = gym.make("esocbf_gym/PandaObstacle-v0", **(env_kwargs or {}))
-    return ESOCBFSafetyFilter(env, **overrides)
+    return ESOCBFSafetyFilter(env, config, **overrides)
 
 
 def _short(**env_kwargs):
@@ -113,11 +116,25 @@ def test_action_delay_with_predictive_eso_is_safe():
     ids=["moved-obstacle", "bigger-obstacle", "1.5x-disturbance", "sinusoid", "delay-10ms"],
 )
 def test_safe_within_assumptions(env_kwargs):
-    omega = (20, 10, 20, 5, 5, 10, 10) if "action_delay" in env_kwargs else (20, 10, 20, 10, 5, 5, 5)
-    env = _filtered(env_kwargs, omega=omega)
+    # The sound mode carries the guarantee (the paper's margin decays to 0 and is not sound: it
+    # shows small violations in some of these cases, reported in the README); with a delay only
+    # the paper's PESO margin exists.
+    if "action_delay" in env_kwargs:
+        env = _filtered(env_kwargs, omega=(20, 10, 20, 5, 5, 10, 10))
+    else:
+        env = _filtered(env_kwargs, config=SOUND)
     stats, _ = rollout(env, PIDController.from_env(env), seed=1)
     assert stats.violations == 0, stats
     assert stats.reflex == "", stats.reflex
+
+
+def test_sound_mode_paper_scenario():
+    env = _filtered(config=SOUND)
+    stats, rec = rollout(env, PIDController.from_env(env), seed=0, record=True)
+    assert stats.violations == 0 and stats.reflex == "", stats
+    assert stats.interventions > 0
+    # the robust rows keep the true h itself non-negative (they act on the measured q)
+    assert np.all(rec["h_true"] >= 0)
 
 
 def test_invalid_actions():
