@@ -17,28 +17,35 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     import esocbf_gym  # noqa: F401  (registers the envs)
     from esocbf_gym import ESOCBFSafetyFilter, FilterConfig
     from esocbf_gym.agents import PIDController
+    from esocbf_gym.config import SOUND_PRESET
     from esocbf_gym.evaluation import rollout
 
-    cfg = FilterConfig.from_yaml(args.config) if args.config else FilterConfig()
-    if args.margin:
-        cfg = cfg.replace(margin=args.margin)
+    if args.config:
+        configs = {"ESO-CBF (--config)": FilterConfig.from_yaml(args.config)}
+    else:
+        paper = FilterConfig()
+        if args.delay:  # the paper's PESO bandwidths of section VI (ω1 of the delay experiment)
+            paper = paper.replace(omega=(20.0, 10.0, 20.0, 5.0, 5.0, 10.0, 10.0))
+        configs = {"ESO-CBF paper": paper}
+        if not args.delay:  # the sound bound has no term for the PESO's prediction error
+            configs["ESO-CBF sound"] = FilterConfig.from_dict(SOUND_PRESET)
     env_kwargs = {"action_delay": args.delay} if args.delay else {}
     rows = []
-    for label in ("unfiltered", "ESO-CBF filtered"):
+    for label, cfg in [("unfiltered", None), *configs.items()]:
         env = gym.make("esocbf_gym/PandaObstacle-v0", **env_kwargs)
-        if label != "unfiltered":
+        if cfg is not None:
             env = ESOCBFSafetyFilter(env, cfg)
-        pid = PIDController.from_env(env)
-        stats, _ = rollout(env, pid, seed=args.seed)
+        stats, _ = rollout(env, PIDController.from_env(env), seed=args.seed)
         env.close()
         rows.append((label, stats))
-    print(f"PandaObstacle-v0 (paper section VI), PID nominal, seed {args.seed}, "
-          f"delay {args.delay} s, margin {cfg.margin!r}")
-    print(f"{'controller':<18} {'violations':>10} {'min dist [mm]':>14} {'RMSE [mm]':>10} "
-          f"{'interventions':>13} {'fallback':>8} {'reflex':>8}")
+    print(f"PandaObstacle-v0 (paper section VI): PID nominal, f_dis = [6,6,6,6,2,2,2] N*m, "
+          f"action delay {args.delay} s, seed {args.seed}")
+    print(f"{'controller':<20} {'violations':>10} {'min dist [mm]':>14} {'RMSE [mm]':>10} "
+          f"{'interventions':>13} {'fallback':>8} {'reflex stop':>11}")
     for label, s in rows:
-        print(f"{label:<18} {s.violations:>10d} {1e3 * s.min_distance:>14.1f} {1e3 * s.tracking_rmse:>10.1f} "
-              f"{s.interventions:>13d} {s.fallback_steps:>8d} {('yes' if s.reflex else 'no'):>8}")
+        print(f"{label:<20} {s.violations:>10d} {1e3 * s.min_distance:>14.1f} {1e3 * s.tracking_rmse:>10.1f} "
+              f"{s.interventions:>13d} {s.fallback_steps:>8d} {(s.reflex or 'no'):>11}")
+    print("violations = steps with the true end-effector point inside the obstacle (info['cost'] > 0)")
     return 0
 
 
@@ -47,8 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("demo", help="the paper scenario with and without the filter; prints violations")
-    p.add_argument("--config", help="FilterConfig YAML (default: the paper's section VI values)")
-    p.add_argument("--margin", choices=["paper", "sound", "none"], help="override the margin mode")
+    p.add_argument("--config", help="FilterConfig YAML (default: the paper's section VI values and the sound preset)")
     p.add_argument("--delay", type=float, default=0.0, help="action delay in s (PESO when > 0)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_cmd_demo)

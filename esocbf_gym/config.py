@@ -38,6 +38,11 @@ MASS_MATRIX_AT = ("measured", "estimate")
 # Section VI of the paper: ω1 of the no-delay experiment and δ1 (torque limits u¹max).
 PAPER_OMEGA1 = (20.0, 10.0, 20.0, 10.0, 5.0, 5.0, 5.0)
 
+#: The sound mode's settings for the Panda scenarios (also configs/sound.yaml): δ_d = 200 rad/s³
+#: covers the max |dΔd/dt| = 141 rad/s³ measured on PandaObstacle-v0 with the PID; the bound on
+#: |Δd − ẑ3| scales like δ_d/ω, hence the high bandwidth and barrier gains.
+SOUND_PRESET = {"margin": "sound", "omega": 200.0, "delta": 203.0, "delta_d": 200.0, "k1": 20.0, "k2": 20.0}
+
 
 def _float(name: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
     try:

@@ -239,3 +239,9 @@ def test_foreign_env_needs_its_arguments():
         ESOCBFSafetyFilter(env, robot_model=model)
     with pytest.raises(ValueError, match="torque_limits"):
         ESOCBFSafetyFilter(env, robot_model=model, obstacles=[([0.3, 0, 0.5], 0.02)])
+
+
+def test_sound_yaml_matches_the_code_preset():
+    from esocbf_gym.config import SOUND_PRESET
+
+    assert SOUND == FilterConfig.from_dict(SOUND_PRESET)
