@@ -189,14 +189,20 @@ class JointTargetPD(gym.Wrapper):
     per joint with `bandwidth` ω (rad/s; the wrist's high values reject the env's default
     disturbance). Explicit `kp` (1/s²) / `kd` (1/s) override them.
 
-    Anti-windup (``reset_on_intervention=True``, default): when the torque actually applied, u_a,
-    differs from the PD's (the filter underneath intervened — ``info["safety_filter"]["intervened"]``,
-    u_a = ``u_safe`` — or the PD's own output saturated), the setpoint is re-initialised so that the
-    PD would have produced u_a (bumpless transfer): q̇_sp ← q̇_est, q_sp ← q + K_p⁻¹ M(q)⁻¹(u_a − G(q)).
-    Without it the setpoint keeps running towards the target while the filter holds or brakes the
-    arm, and the accumulated error becomes a saturated torque step — and a reflex stop — the moment
-    the filter lets go; resetting to q_sp ← q instead drops the part of the error that was holding
-    the arm against the (unmodelled) disturbance, which is a torque step as well.
+    Anti-windup (`reset_on_intervention`): when the torque actually applied, u_a, differs from the
+    PD's, the setpoint is re-initialised so that the PD would have produced u_a (bumpless
+    transfer): q̇_sp ← q̇_est, q_sp ← q + K_p⁻¹ M(q)⁻¹(u_a − G(q)). With "start" (default) this
+    happens while the filter underneath is in its start phase (``info["safety_filter"]["phase"] ==
+    "start"`` and ``intervened``, u_a = ``u_safe``: the arm is held) and when the PD's own output
+    saturates; with "any" (or True) on every filter intervention; False disables it.
+    Without it the setpoint keeps running towards the target while the filter holds the arm, and
+    the accumulated error becomes a saturated torque step — a reflex stop — the moment the filter
+    lets go; resetting to q_sp ← q instead drops the part of the error that was holding the arm
+    against the (unmodelled) disturbance, which is a torque step as well. "any" is not the default
+    because re-initialising on every barrier/limit-row intervention hands the setpoint to the
+    filter: in closed loop the two then drove the joint accelerations to the filter's acceleration
+    rows (0.8 q̈max) with random targets, against ≤ 0.55 q̈max unfiltered; with "start" the PD keeps
+    its own setpoint through short interventions.
 
     Parameters
     ----------
@@ -226,7 +232,7 @@ class JointTargetPD(gym.Wrapper):
         velocity: str = "fd",
         velocity_tau: float = 0.003,
         gravity: bool = True,
-        reset_on_intervention: bool = True,
+        reset_on_intervention: bool | str = "start",
     ) -> None:
         super().__init__(env)
         spec = getattr(env.unwrapped, "safety_spec", None)
@@ -263,7 +269,9 @@ class JointTargetPD(gym.Wrapper):
 
         self._model = PinocchioRobotModel(spec.model_path, spec.ee_frame)
         self.gravity = bool(gravity)
-        self.reset_on_intervention = bool(reset_on_intervention)
+        if reset_on_intervention not in (True, False, "start", "any"):
+            raise ValueError(f"reset_on_intervention must be 'start', 'any' (= True) or False, got {reset_on_intervention!r}")
+        self.reset_on_intervention = "any" if reset_on_intervention is True else reset_on_intervention
         w = self._per_joint(bandwidth, "bandwidth")
         self.kp = self._per_joint(kp, "kp") if kp is not None else w**2
         self.kd = self._per_joint(kd, "kd") if kd is not None else 2.0 * w
@@ -349,7 +357,10 @@ class JointTargetPD(gym.Wrapper):
         if self.velocity_mode == "eso":
             self._eso_v = self._eso_velocity(info)
         sf = info.get("safety_filter")
-        reset = self.reset_on_intervention and (saturated or bool(sf is not None and sf.get("intervened", False)))
+        filtered = bool(sf is not None and sf.get("intervened", False))
+        if self.reset_on_intervention == "start":
+            filtered = filtered and sf.get("phase") == "start"
+        reset = bool(self.reset_on_intervention) and (saturated or filtered)
         if reset:
             u_a = np.asarray(sf["u_safe"], dtype=np.float64) if (sf is not None and sf.get("intervened")) \
                 else u_clipped

@@ -175,6 +175,8 @@ def test_joint_target_pd_validation(reach_env_id):
         JointTargetPD(gym.make(reach_env_id), target="velocity")
     with pytest.raises(ValueError, match="kp"):
         JointTargetPD(gym.make(reach_env_id), kp=[1.0, 2.0])
+    with pytest.raises(ValueError, match="reset_on_intervention"):
+        JointTargetPD(gym.make(reach_env_id), reset_on_intervention="always")
     env = JointTargetPD(gym.make(reach_env_id), velocity="eso")
     with pytest.raises(ValueError, match="eso"):
         env.reset(seed=0)  # no filter inside: no ESO estimate to read
@@ -209,14 +211,16 @@ class _HoldThenPass(gym.Wrapper):
         self.k += 1
         obs, r, term, trunc, info = self.env.step(u)
         self.q, self.qd = info["q_true"].copy(), info["qd_true"].copy()
-        info["safety_filter"] = {"intervened": self.k <= self.hold, "u_safe": u, "u_nom": u_nom}
+        info["safety_filter"] = {"intervened": self.k <= self.hold, "u_safe": u, "u_nom": u_nom,
+                                 "phase": "start" if self.k <= self.hold else "active"}
         return obs, r, term, trunc, info
 
 
-def test_joint_target_pd_bumpless_after_intervention(reach_env_id):
+@pytest.mark.parametrize("mode", ["start", "any"])
+def test_joint_target_pd_bumpless_after_intervention(reach_env_id, mode):
     """While the arm is held, the PD's setpoint must not run away (anti-windup): no torque step and
     no reflex stop when the hold ends."""
-    env = JointTargetPD(_HoldThenPass(gym.make(reach_env_id), hold=400))
+    env = JointTargetPD(_HoldThenPass(gym.make(reach_env_id), hold=400), reset_on_intervention=mode)
     env.reset(seed=2)
     target = np.array([0.3, -0.3, 0.3, 0.3, -0.3, 0.3, 0.3])
     applied = []
