@@ -266,6 +266,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._beta2_omega2 = beta[1] * self.omega**2
         self._beta1sq_omega2 = beta[0] ** 2 * self.omega**2
         self._margins: MarginTable | None = None
+        self._table_cache: dict[bytes, MarginTable] = {}
         w_hold = np.minimum(math.sqrt(cfg.hold_gain), self.omega / 4.0)
         self._hold_kp, self._hold_kd = w_hold**2, 2.0 * w_hold
 
@@ -319,10 +320,21 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             return None
 
     def _margin_table(self, z3_0: np.ndarray) -> MarginTable:
+        # The table depends on the episode only through ε̄(0) (i.e. ẑ3(0)): tabulating costs
+        # ~0.2 s, so it is cached per ε̄(0) instead of being rebuilt on every reset.
+        eps0 = self.observer.initial_error_bound(self.config.delta)
+        key = eps0.tobytes()
+        table = self._table_cache.get(key)
+        if table is None:
+            if len(self._table_cache) >= 8:
+                self._table_cache.clear()
+            table = self._table_cache[key] = self._build_margin_table(eps0)
+        return table
+
+    def _build_margin_table(self, eps0: np.ndarray) -> MarginTable:
         cfg, n, T = self.config, self.n, self._horizon_steps
         if cfg.margin == "none":
             return zero_margin_table(n)
-        eps0 = self.observer.initial_error_bound(cfg.delta)
         if cfg.margin == "paper":
             if cfg.delay and cfg.delay > 0:
                 m_delta = m_delta_bar(cfg.mu1, cfg.mu2, self.torque_limits)
