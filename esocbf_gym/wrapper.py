@@ -161,6 +161,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         q_from_obs: Callable[[Any], np.ndarray] | None = None,
         accel_limits: Sequence[float] | np.ndarray | None = None,
         horizon_s: float = _DEFAULT_HORIZON_S,
+        kernels: bool | None = None,
         **overrides: Any,
     ) -> None:
         # Only plain arguments are recorded (env.spec re-creation, check_env); a robot model or a
@@ -277,6 +278,18 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             high = np.concatenate([env.observation_space.high.reshape(-1), np.full(2 * n, np.inf)])
             self.observation_space = gym.spaces.Box(low, high, dtype=env.observation_space.dtype)
 
+        # Compiled per-step path (esocbf_gym._fastpath): None = when available, True = required.
+        self._fast = None
+        self.kernels_unavailable: str | None = "disabled (kernels=False)"
+        if kernels is None or kernels:
+            from esocbf_gym import _fastpath
+
+            self.kernels_unavailable = _fastpath.unavailable_reason(self)
+            if self.kernels_unavailable is None:
+                self._fast = _fastpath.FastStep(self)
+            elif kernels:
+                raise ValueError(f"kernels=True but the compiled path is unavailable: {self.kernels_unavailable}")
+
         # Per-episode state (cleared in reset).
         self._k = 0
         self._q_k: np.ndarray | None = None
@@ -364,6 +377,8 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         # The start phase lasts at least until the margin stops growing: releasing at t = 0,
         # where the paper's γ(0) = 0, would face γ̇ ≫ 0 and an infeasible row a step later.
         self._k_peak = self._margins.last_growth()
+        if self._fast is not None:
+            self._fast.reset(self)
         self._k = 0
         self._q_k = q0
         self._q_hold = q0.copy()
@@ -377,6 +392,10 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def step(self, action: Any):
         if self._q_k is None:
             raise gym.error.ResetNeeded("call reset() before step()")
+        if self._fast is not None:
+            out = self._fast.step(self, action)
+            if out is not None:
+                return out
         u_nom = self._check_action(action)
         cfg = self.config
         z = self.observer.z_hat
@@ -531,6 +550,12 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             "hold_expired": self._hold_expired,
             "t": self._k * self.dt,
         }
+
+    @property
+    def kernels(self) -> bool:
+        """True when steps run on the compiled path (esocbf_gym._fastpath); see
+        ``kernels_unavailable`` for why not otherwise."""
+        return self._fast is not None
 
     # ------------------------------------------------------------------ benchmark support
     def _bench_parts(self) -> dict[str, Any]:

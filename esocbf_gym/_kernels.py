@@ -1,0 +1,1080 @@
+r"""Compiled (numba) kernels of the filter's per-step hot path.
+
+Why: for the Panda one ``mj_step`` costs ≈ 5 µs, and the filter's per-step work — observer,
+margin, model terms, rows, QP — done with numpy and Pinocchio's Python bindings costs tens of
+µs, almost all of it per-call overhead (≈ 0.5–1.5 µs per numpy call or binding call, for
+7-element arrays). Here the same arithmetic runs in three compiled calls per step.
+
+Contents
+--------
+* :class:`SerialChain` — the rigid-body terms of a serial chain of revolute joints (the
+  controller-side model): M(q) (with rotor armature), its Cholesky factor, M⁻¹, J M⁻¹, G(q),
+  p(q), J(q), J̇(q, v)·v, computed from the *Pinocchio model's own parameters* (joint placements,
+  axes, link inertias, end-effector frame), so it is the same model, evaluated by a different
+  program; tests/test_batched.py checks it against Pinocchio to 1e-9 relative.
+  Algorithms: forward kinematics; M = Σ_b m_b J_{v,b}ᵀJ_{v,b} + J_{ω,b}ᵀ I_b J_{ω,b} + diag(armature)
+  (body Jacobians at the centres of mass); G = −Σ_b m_b J_{v,b}ᵀ g; and
+  J̇v = Σ_i v_i [(ω_{i−1} × z_i) × (p − o_i) + z_i × (ṗ − ȯ_i)] (axis z_i, origin o_i).
+* ``rows_kernel`` — the HOCBF rows of eq. 21 / 28 (:func:`esocbf_gym.barriers.sphere_hocbf_rows`)
+  plus the sound mode's robustness term and the joint-limit rows of the wrapper.
+* ``qp_kernel`` — the safety QP ``min ‖u − u_nom‖² s.t. A u ≥ b, lb ≤ u ≤ ub``: box projection,
+  the exact one-row sweep of :func:`esocbf_gym.qp.project_one_row_box`, then an exact dual
+  active-set method (Goldfarb & Idnani 1983, for the identity Hessian: each iterate is the
+  projection on the active rows, recomputed from a Cholesky factor of A_act A_actᵀ) whose
+  final active set is re-solved in closed form and certified by the KKT conditions. Anything
+  not certified (infeasible, degenerate, iteration limit) is handed back to the caller, which
+  then runs :class:`esocbf_gym.qp.SafetyQP` (PIQP, relaxation, brake). tests/test_batched.py
+  compares it with PIQP on 10,000+ random problems shaped like the filter's.
+* ``observer_kernel`` — one ESO / predictive-ESO period (eq. 11 / 22) with M(meas)⁻¹u from the
+  chain model at the measurement (or a given M⁻¹u).
+
+Everything works on preallocated float64 buffers; nothing allocates per call except what numba
+does internally for small temporaries. Importing this module needs numba; it is imported only
+when a filter asks for kernels (``esocbf_gym.wrapper``), and compiled functions are cached on
+disk (``cache=True``) so the JIT cost (≈ 10–20 s) is paid once per machine.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+_JIT = dict(cache=True, fastmath=False, boundscheck=False, nogil=True)
+
+# status codes of qp_kernel
+QP_UNCONSTRAINED, QP_FAST, QP_OPTIMAL, QP_DEFER = 0, 1, 2, 9
+STATUS_NAMES = {QP_UNCONSTRAINED: "unconstrained", QP_FAST: "fast_path", QP_OPTIMAL: "optimal"}
+
+
+# ============================================================================================
+# the serial-chain model
+# ============================================================================================
+class SerialChain:
+    """Rigid-body terms of a serial revolute chain, from a Pinocchio model (see module doc).
+
+    ``params`` is one float64 vector holding every constant (layout in :meth:`_pack`), which the
+    kernels take as a single argument.
+    """
+
+    def __init__(self, pin_model, ee_frame_id: int) -> None:
+        m = pin_model
+        n = int(m.nv)
+        if m.nq != n:
+            raise ValueError("SerialChain: only nq == nv models")
+        parents = list(m.parents)
+        if any(parents[i] != i - 1 for i in range(1, m.njoints)):
+            raise ValueError(f"SerialChain: not a serial chain (parents {parents})")
+        axes = np.zeros((n, 3))
+        for i in range(1, m.njoints):
+            short = m.joints[i].shortname()
+            if short in ("JointModelRX", "JointModelRY", "JointModelRZ"):
+                axes[i - 1, "XYZ".index(short[-1])] = 1.0
+            elif short == "JointModelRevoluteUnaligned":
+                axes[i - 1] = np.asarray(m.joints[i].extract().axis, float)
+            else:
+                raise ValueError(f"SerialChain: joint {i} is {short}, only revolute joints are supported")
+        frame = m.frames[ee_frame_id]
+        fj = int(getattr(frame, "parentJoint", getattr(frame, "parent", 0)))
+        self.n = n
+        self.frame_joint = fj  # 1-based Pinocchio joint index
+        rot = np.array([np.asarray(m.jointPlacements[i].rotation) for i in range(1, m.njoints)])
+        trans = np.array([np.asarray(m.jointPlacements[i].translation) for i in range(1, m.njoints)])
+        mass = np.array([m.inertias[i].mass for i in range(1, m.njoints)])
+        lever = np.array([np.asarray(m.inertias[i].lever) for i in range(1, m.njoints)])
+        inertia = np.array([np.asarray(m.inertias[i].inertia) for i in range(1, m.njoints)])
+        arm = np.asarray(getattr(m, "armature", np.zeros(n)), float).reshape(n)
+        g = np.asarray(m.gravity.linear, float)
+        self.params = self._pack(n, rot, trans, axes, mass, lever, inertia, arm, g, fj,
+                                 np.asarray(frame.placement.translation, float))
+
+    @staticmethod
+    def _pack(n, rot, trans, axes, mass, lever, inertia, arm, g, fj, ftrans) -> np.ndarray:
+        # [n, fj, rot 9n, trans 3n, axes 3n, mass n, lever 3n, inertia 9n, armature n, g 3, ee offset 3]
+        return np.concatenate(([float(n), float(fj)], rot.ravel(), trans.ravel(), axes.ravel(), mass,
+                               lever.ravel(), inertia.ravel(), arm, g, ftrans)).astype(np.float64)
+
+    def compute(self, q, v, out: "ChainOut | None" = None) -> "ChainOut":
+        """All terms at (q, v) into ``out`` (allocated if None); for tests and scripts."""
+        out = ChainOut(self.n) if out is None else out
+        chain_terms(self.params, np.ascontiguousarray(q, float), np.ascontiguousarray(v, float),
+                    out.M, out.L, out.Minv, out.JMinv, out.G, out.p, out.J, out.Jdv, out.work)
+        return out
+
+    def solve_mass(self, q, u) -> np.ndarray:
+        out = np.empty(self.n)
+        chain_minv_u(self.params, np.ascontiguousarray(q, float), np.ascontiguousarray(u, float), out,
+                     np.empty(work_size(self.n)))
+        return out
+
+
+def work_size(n: int) -> int:
+    return 40 * n + 16
+
+
+class ChainOut:
+    """Output buffers of :func:`chain_terms` for one configuration."""
+
+    def __init__(self, n: int) -> None:
+        self.M = np.zeros((n, n))
+        self.L = np.zeros((n, n))
+        self.Minv = np.zeros((n, n))
+        self.JMinv = np.zeros((3, n))
+        self.G = np.zeros(n)
+        self.p = np.zeros(3)
+        self.J = np.zeros((3, n))
+        self.Jdv = np.zeros(3)
+        self.work = np.zeros(work_size(n))
+
+
+@nb.njit(**_JIT)
+def _unpack(P):
+    n = int(P[0])
+    o = 2
+    rot = P[o:o + 9 * n].reshape((n, 3, 3)); o += 9 * n
+    trans = P[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    axes = P[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    mass = P[o:o + n]; o += n
+    lever = P[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    inertia = P[o:o + 9 * n].reshape((n, 3, 3)); o += 9 * n
+    arm = P[o:o + n]; o += n
+    g = P[o:o + 3]; o += 3
+    ftr = P[o:o + 3]
+    return n, int(P[1]), rot, trans, axes, mass, lever, inertia, arm, g, ftr
+
+
+@nb.njit(**_JIT)
+def _fk(n, rot, trans, axes, lever, q, R, org, zax, com):
+    """World rotations R (n,3,3), joint origins org (n,3), world axes zax (n,3), COMs com (n,3)."""
+    Rp = np.eye(3)
+    pp = np.zeros(3)
+    T = np.empty((3, 3))
+    for i in range(n):
+        # T = Rp @ rot_i (the joint frame before its own rotation); origin = pp + Rp @ trans_i
+        for a in range(3):
+            s = pp[a]
+            for b in range(3):
+                s += Rp[a, b] * trans[i, b]
+                acc = 0.0
+                for c in range(3):
+                    acc += Rp[a, c] * rot[i, c, b]
+                T[a, b] = acc
+            org[i, a] = s
+        # world axis z = T @ axis
+        ax0, ax1, ax2 = axes[i, 0], axes[i, 1], axes[i, 2]
+        for a in range(3):
+            zax[i, a] = T[a, 0] * ax0 + T[a, 1] * ax1 + T[a, 2] * ax2
+        # joint rotation about the local axis (Rodrigues): Rj = I cos + (1-cos) a aᵀ + sin [a]x
+        cq, sq = math.cos(q[i]), math.sin(q[i])
+        vq = 1.0 - cq
+        Rj00 = cq + vq * ax0 * ax0
+        Rj01 = vq * ax0 * ax1 - sq * ax2
+        Rj02 = vq * ax0 * ax2 + sq * ax1
+        Rj10 = vq * ax1 * ax0 + sq * ax2
+        Rj11 = cq + vq * ax1 * ax1
+        Rj12 = vq * ax1 * ax2 - sq * ax0
+        Rj20 = vq * ax2 * ax0 - sq * ax1
+        Rj21 = vq * ax2 * ax1 + sq * ax0
+        Rj22 = cq + vq * ax2 * ax2
+        for a in range(3):
+            t0, t1, t2 = T[a, 0], T[a, 1], T[a, 2]
+            R[i, a, 0] = t0 * Rj00 + t1 * Rj10 + t2 * Rj20
+            R[i, a, 1] = t0 * Rj01 + t1 * Rj11 + t2 * Rj21
+            R[i, a, 2] = t0 * Rj02 + t1 * Rj12 + t2 * Rj22
+        for a in range(3):
+            com[i, a] = org[i, a] + R[i, a, 0] * lever[i, 0] + R[i, a, 1] * lever[i, 1] + R[i, a, 2] * lever[i, 2]
+        for a in range(3):
+            pp[a] = org[i, a]
+            for b in range(3):
+                Rp[a, b] = R[i, a, b]
+
+
+@nb.njit(**_JIT)
+def _mass(n, mass, inertia, arm, R, org, zax, com, M):
+    """M = Σ_b m_b Jv_bᵀ Jv_b + Jw_bᵀ I_b,world Jw_b + diag(armature)."""
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = 0.0
+    Jv = np.empty((n, 3))
+    Iw = np.empty((3, 3))
+    Iz = np.empty((n, 3))
+    for b in range(n):
+        mb = mass[b]
+        # world inertia about the COM: R I Rᵀ
+        for a in range(3):
+            for c in range(3):
+                s = 0.0
+                for d in range(3):
+                    for e in range(3):
+                        s += R[b, a, d] * inertia[b, d, e] * R[b, c, e]
+                Iw[a, c] = s
+        for i in range(b + 1):
+            rx = com[b, 0] - org[i, 0]
+            ry = com[b, 1] - org[i, 1]
+            rz = com[b, 2] - org[i, 2]
+            zx, zy, zz = zax[i, 0], zax[i, 1], zax[i, 2]
+            Jv[i, 0] = zy * rz - zz * ry
+            Jv[i, 1] = zz * rx - zx * rz
+            Jv[i, 2] = zx * ry - zy * rx
+            for a in range(3):
+                Iz[i, a] = Iw[a, 0] * zx + Iw[a, 1] * zy + Iw[a, 2] * zz
+        for i in range(b + 1):
+            for j in range(i + 1):
+                s = mb * (Jv[i, 0] * Jv[j, 0] + Jv[i, 1] * Jv[j, 1] + Jv[i, 2] * Jv[j, 2])
+                s += zax[i, 0] * Iz[j, 0] + zax[i, 1] * Iz[j, 1] + zax[i, 2] * Iz[j, 2]
+                M[i, j] += s
+    for i in range(n):
+        M[i, i] += arm[i]
+        for j in range(i):
+            M[j, i] = M[i, j]
+
+
+@nb.njit(**_JIT)
+def _chol(M, L):
+    """Lower Cholesky factor L (M = L Lᵀ); False if M is not positive definite."""
+    n = M.shape[0]
+    for j in range(n):
+        s = M[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@nb.njit(**_JIT)
+def _chol_solve(L, x):
+    """x ← (L Lᵀ)⁻¹ x in place."""
+    n = L.shape[0]
+    for i in range(n):
+        s = x[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@nb.njit(**_JIT)
+def _work_views(W, n):
+    R = W[:9 * n].reshape((n, 3, 3))
+    org = W[9 * n:12 * n].reshape((n, 3))
+    zax = W[12 * n:15 * n].reshape((n, 3))
+    com = W[15 * n:18 * n].reshape((n, 3))
+    return R, org, zax, com
+
+
+@nb.njit(**_JIT)
+def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W):
+    """Every model term at (q, v); returns False if M(q) is not positive definite."""
+    n, fj, rot, trans, axes, mass, lever, inertia, arm, g, ftr = _unpack(P)
+    R, org, zax, com = _work_views(W, n)
+    _fk(n, rot, trans, axes, lever, q, R, org, zax, com)
+    _mass(n, mass, inertia, arm, R, org, zax, com, M)
+    ok = _chol(M, L)
+    if not ok:
+        return False
+    # M⁻¹ column by column
+    col = np.empty(n)
+    for j in range(n):
+        for i in range(n):
+            col[i] = 0.0
+        col[j] = 1.0
+        _chol_solve(L, col)
+        for i in range(n):
+            Minv[i, j] = col[i]
+    # gravity G = −Σ_b m_b Jv_bᵀ g
+    for i in range(n):
+        s = 0.0
+        zx, zy, zz = zax[i, 0], zax[i, 1], zax[i, 2]
+        for b in range(i, n):
+            rx = com[b, 0] - org[i, 0]
+            ry = com[b, 1] - org[i, 1]
+            rz = com[b, 2] - org[i, 2]
+            jx = zy * rz - zz * ry
+            jy = zz * rx - zx * rz
+            jz = zx * ry - zy * rx
+            s += mass[b] * (jx * g[0] + jy * g[1] + jz * g[2])
+        G[i] = -s
+    # end-effector point, Jacobian
+    f = fj - 1
+    for a in range(3):
+        p[a] = org[f, a] + R[f, a, 0] * ftr[0] + R[f, a, 1] * ftr[1] + R[f, a, 2] * ftr[2]
+    pd = np.zeros(3)
+    for i in range(n):
+        if i <= f:
+            rx = p[0] - org[i, 0]
+            ry = p[1] - org[i, 1]
+            rz = p[2] - org[i, 2]
+            zx, zy, zz = zax[i, 0], zax[i, 1], zax[i, 2]
+            J[0, i] = zy * rz - zz * ry
+            J[1, i] = zz * rx - zx * rz
+            J[2, i] = zx * ry - zy * rx
+        else:
+            J[0, i] = 0.0
+            J[1, i] = 0.0
+            J[2, i] = 0.0
+        for a in range(3):
+            pd[a] += J[a, i] * v[i]
+    # J̇v = Σ_i v_i [(ω_{i−1} × z_i) × (p − o_i) + z_i × (ṗ − ȯ_i)]
+    w = np.zeros(3)  # angular velocity of the body before joint i
+    Jdv[0] = 0.0
+    Jdv[1] = 0.0
+    Jdv[2] = 0.0
+    for i in range(f + 1):
+        zx, zy, zz = zax[i, 0], zax[i, 1], zax[i, 2]
+        # ȯ_i = Σ_{k<i} v_k z_k × (o_i − o_k)
+        ox = 0.0
+        oy = 0.0
+        oz = 0.0
+        for k in range(i):
+            rx = org[i, 0] - org[k, 0]
+            ry = org[i, 1] - org[k, 1]
+            rz = org[i, 2] - org[k, 2]
+            kx, ky, kz = zax[k, 0], zax[k, 1], zax[k, 2]
+            ox += v[k] * (ky * rz - kz * ry)
+            oy += v[k] * (kz * rx - kx * rz)
+            oz += v[k] * (kx * ry - ky * rx)
+        # ż = ω × z
+        dzx = w[1] * zz - w[2] * zy
+        dzy = w[2] * zx - w[0] * zz
+        dzz = w[0] * zy - w[1] * zx
+        rx = p[0] - org[i, 0]
+        ry = p[1] - org[i, 1]
+        rz = p[2] - org[i, 2]
+        ux = pd[0] - ox
+        uy = pd[1] - oy
+        uz = pd[2] - oz
+        Jdv[0] += v[i] * ((dzy * rz - dzz * ry) + (zy * uz - zz * uy))
+        Jdv[1] += v[i] * ((dzz * rx - dzx * rz) + (zz * ux - zx * uz))
+        Jdv[2] += v[i] * ((dzx * ry - dzy * rx) + (zx * uy - zy * ux))
+        w[0] += v[i] * zx
+        w[1] += v[i] * zy
+        w[2] += v[i] * zz
+    # J M⁻¹
+    for a in range(3):
+        for j in range(n):
+            s = 0.0
+            for k in range(n):
+                s += J[a, k] * Minv[k, j]
+            JMinv[a, j] = s
+    return True
+
+
+@nb.njit(**_JIT)
+def chain_minv_u(P, q, u, out, W):
+    """out ← M(q)⁻¹ u (a second mass matrix, for the ESO's input term at the measurement)."""
+    n, fj, rot, trans, axes, mass, lever, inertia, arm, g, ftr = _unpack(P)
+    R, org, zax, com = _work_views(W, n)
+    M = W[18 * n:18 * n + n * n].reshape((n, n))
+    L = W[18 * n + n * n:18 * n + 2 * n * n].reshape((n, n))
+    _fk(n, rot, trans, axes, lever, q, R, org, zax, com)
+    _mass(n, mass, inertia, arm, R, org, zax, com, M)
+    if not _chol(M, L):
+        return False
+    for i in range(n):
+        out[i] = u[i]
+    _chol_solve(L, out)
+    return True
+
+
+# ============================================================================================
+# rows
+# ============================================================================================
+@nb.njit(**_JIT)
+def rows_kernel(p, J, JMinv, Jdv, Minv, a, drift, centers, radii, m, md, mdd, k1, k2,
+                rob_w, vb, A, b, h, hd, psi1, l2, e, reff, qlim, z2):
+    """Barrier rows (K) then, if qlim has rows, the 2n joint-limit rows, into A (R, n), b (R,).
+
+    rob_w, vb (n,): the sound mode's velocity-error term (barriers.velocity_error_robustness)
+    rob_j = Σ_i |(e_jᵀJ)_i| rob_w_i vb_i with rob_w = 2β1ω, vb the z̃2 bound (zeros: none). qlim (4, n): rows qdd_lim, qd_lim,
+    [kv, use_velocity, 0…], unused; an empty (0, n) array disables the joint-limit rows.
+    Returns 1 if every row passes Theorem 1's premise (ĥ > 0 and ψ1 ≥ 0), else 0.
+    """
+    K = centers.shape[0]
+    n = J.shape[1]
+    Ja0 = 0.0
+    Ja1 = 0.0
+    Ja2 = 0.0
+    Jd0 = Jdv[0]
+    Jd1 = Jdv[1]
+    Jd2 = Jdv[2]
+    for i in range(n):
+        Ja0 += J[0, i] * a[i]
+        Ja1 += J[1, i] * a[i]
+        Ja2 += J[2, i] * a[i]
+        Jd0 += J[0, i] * drift[i]
+        Jd1 += J[1, i] * drift[i]
+        Jd2 += J[2, i] * drift[i]
+    ja_sq = Ja0 * Ja0 + Ja1 * Ja1 + Ja2 * Ja2
+    use_rob = False
+    for i in range(n):
+        if rob_w[i] * vb[i] != 0.0:
+            use_rob = True
+    ok = 1
+    for j in range(K):
+        e0 = p[0] - centers[j, 0]
+        e1 = p[1] - centers[j, 1]
+        e2 = p[2] - centers[j, 2]
+        e[j, 0] = e0
+        e[j, 1] = e1
+        e[j, 2] = e2
+        r = radii[j] + m
+        reff[j] = r
+        for i in range(n):
+            A[j, i] = 2.0 * (e0 * JMinv[0, i] + e1 * JMinv[1, i] + e2 * JMinv[2, i])
+        hj = e0 * e0 + e1 * e1 + e2 * e2 - r * r
+        hdj = 2.0 * ((e0 * Ja0 + e1 * Ja1 + e2 * Ja2) - r * md)
+        l2j = 2.0 * ((e0 * Jd0 + e1 * Jd1 + e2 * Jd2) - r * mdd - md * md + ja_sq)
+        pj = hj * k1 + hdj
+        bj = -k2 * pj - k1 * hdj - l2j
+        if use_rob:
+            s = 0.0
+            for i in range(n):
+                s += abs(e0 * J[0, i] + e1 * J[1, i] + e2 * J[2, i]) * (rob_w[i] * vb[i])
+            bj += s
+        h[j] = hj
+        hd[j] = hdj
+        l2[j] = l2j
+        psi1[j] = pj
+        b[j] = bj
+        if not (hj > 0.0 and pj >= 0.0):
+            ok = 0
+    if qlim.shape[0] > 0:
+        kv = qlim[2, 0]
+        usev = qlim[2, 1] > 0.0
+        for i in range(n):
+            lo = -qlim[0, i]
+            hi = qlim[0, i]
+            if usev:
+                lo2 = -kv * (qlim[1, i] + z2[i])
+                hi2 = kv * (qlim[1, i] - z2[i])
+                if lo2 > lo:
+                    lo = lo2
+                if hi2 < hi:
+                    hi = hi2
+            for c in range(n):
+                A[K + i, c] = Minv[i, c]
+                A[K + n + i, c] = -Minv[i, c]
+            b[K + i] = lo - drift[i]
+            b[K + n + i] = drift[i] - hi
+    return ok
+
+
+# ============================================================================================
+# QP
+# ============================================================================================
+@nb.njit(**_JIT)
+def _one_row_box(u0, a, bb, lb, ub, out, t_ev, d_ev):
+    """Exact min ‖u − u0‖² s.t. aᵀu ≥ bb, lb ≤ u ≤ ub into out; False if infeasible.
+    Same sweep as esocbf_gym.qp._one_row_box (see there for the derivation)."""
+    n = u0.shape[0]
+    g = -bb
+    gmax = -bb
+    gabs = abs(bb)
+    s0 = 0.0
+    ne = 0
+    for i in range(n):
+        ai = a[i]
+        ui = u0[i]
+        lo = lb[i]
+        hi = ub[i]
+        if ai == 0.0:
+            continue
+        g += ai * (lo if ui < lo else (hi if ui > hi else ui))
+        if ai > 0.0:
+            gmax += ai * hi
+            gabs += abs(ai * hi)
+            t_in = (lo - ui) / ai
+            t_out = (hi - ui) / ai
+        else:
+            gmax += ai * lo
+            gabs += abs(ai * lo)
+            t_in = (hi - ui) / ai
+            t_out = (lo - ui) / ai
+        if t_out > 0.0:
+            a2 = ai * ai
+            if t_in <= 0.0:
+                s0 += a2
+            else:
+                t_ev[ne] = t_in
+                d_ev[ne] = a2
+                ne += 1
+            if t_out < np.inf:
+                t_ev[ne] = t_out
+                d_ev[ne] = -a2
+                ne += 1
+    if g >= 0.0:
+        for i in range(n):
+            ui = u0[i]
+            out[i] = lb[i] if ui < lb[i] else (ub[i] if ui > ub[i] else ui)
+        return True
+    if gmax < -1e-13 * gabs:
+        return False
+    # sort events by time (insertion sort: ≤ 2n entries), ties keep order like Python's sort on
+    # (t, d) tuples: equal times ordered by d
+    for i in range(1, ne):
+        tk = t_ev[i]
+        dk = d_ev[i]
+        j = i - 1
+        while j >= 0 and (t_ev[j] > tk or (t_ev[j] == tk and d_ev[j] > dk)):
+            t_ev[j + 1] = t_ev[j]
+            d_ev[j + 1] = d_ev[j]
+            j -= 1
+        t_ev[j + 1] = tk
+        d_ev[j + 1] = dk
+    t = 0.0
+    s = s0
+    found = False
+    t_root = 0.0
+    for k in range(ne):
+        te = t_ev[k]
+        g_next = g + s * (te - t)
+        if g_next >= 0.0:
+            if s > 0.0 and g_next > g:
+                t_root = t - g / s
+            else:
+                t_root = te
+            found = True
+            break
+        g = g_next
+        t = te
+        s = s + d_ev[k]
+    if not found:
+        if s > 1e-12 * s0 and s > 0.0:
+            t_root = t - g / s
+        else:
+            t_root = t
+    gg = -bb
+    for i in range(n):
+        x = u0[i] + t_root * a[i]
+        x = lb[i] if x < lb[i] else (ub[i] if x > ub[i] else x)
+        out[i] = x
+        gg += a[i] * x
+    if gg < 0.0:
+        s = 0.0
+        for i in range(n):
+            if a[i] != 0.0 and lb[i] < out[i] < ub[i]:
+                s += a[i] * a[i]
+        if s > 0.0:
+            t_root -= gg / s
+            for i in range(n):
+                x = u0[i] + t_root * a[i]
+                out[i] = lb[i] if x < lb[i] else (ub[i] if x > ub[i] else x)
+    return True
+
+
+@nb.njit(**_JIT)
+def _resid_ok(A, b, u, tol, r):
+    ok = True
+    for j in range(A.shape[0]):
+        s = -b[j]
+        for i in range(A.shape[1]):
+            s += A[j, i] * u[i]
+        r[j] = s
+        if s < -tol[j]:
+            ok = False
+    return ok
+
+
+@nb.njit(**_JIT)
+def _gram_solve(C, act, na, rhs, out, G, Lg):
+    """out[:na] ← (C_act C_actᵀ)⁻¹ rhs[:na]; False if singular."""
+    n = C.shape[1]
+    for a in range(na):
+        ja = act[a]
+        for c in range(a + 1):
+            jc = act[c]
+            s = 0.0
+            for i in range(n):
+                s += C[ja, i] * C[jc, i]
+            G[a, c] = s
+            G[c, a] = s
+    # Cholesky of the na × na leading block
+    for j in range(na):
+        s = G[j, j]
+        for k in range(j):
+            s -= Lg[j, k] * Lg[j, k]
+        if not s > 1e-24:
+            return False
+        d = math.sqrt(s)
+        Lg[j, j] = d
+        for i in range(j + 1, na):
+            s = G[i, j]
+            for k in range(j):
+                s -= Lg[i, k] * Lg[j, k]
+            Lg[i, j] = s / d
+    for i in range(na):
+        s = rhs[i]
+        for k in range(i):
+            s -= Lg[i, k] * out[k]
+        out[i] = s / Lg[i, i]
+    for i in range(na - 1, -1, -1):
+        s = out[i]
+        for k in range(i + 1, na):
+            s -= Lg[k, i] * out[k]
+        out[i] = s / Lg[i, i]
+    return True
+
+
+@nb.njit(**_JIT)
+def _dual_active_set(x0, C, d, x, act, lam, maxit):
+    """Goldfarb–Idnani dual active set for min ½‖x − x0‖² s.t. C x ≥ d (rows unit-norm).
+
+    Returns the number of active rows (≥ 0) or −1 (infeasible / degenerate / iteration limit).
+    x, act[:na], lam[:na] hold the result.
+    """
+    m, n = C.shape
+    for i in range(n):
+        x[i] = x0[i]
+    na = 0
+    G = np.empty((n + 1, n + 1))
+    Lg = np.empty((n + 1, n + 1))
+    r = np.empty(n + 1)
+    An = np.empty(n + 1)
+    z = np.empty(n)
+    is_act = np.zeros(m, dtype=np.bool_)
+    tol = 1e-12
+    it = 0
+    while True:
+        # most violated row
+        p = -1
+        worst = -tol * (1.0)
+        for j in range(m):
+            if is_act[j]:
+                continue
+            s = -d[j]
+            for i in range(n):
+                s += C[j, i] * x[i]
+            sc = tol * (1.0 + abs(d[j]))
+            if s < -sc and s < worst:
+                worst = s
+                p = j
+        if p < 0:
+            return na
+        lam_p = 0.0
+        while True:
+            it += 1
+            if it > maxit:
+                return -1
+            # r = (A Aᵀ)⁻¹ A n_p ; z = n_p − Aᵀ r
+            for a in range(na):
+                s = 0.0
+                for i in range(n):
+                    s += C[act[a], i] * C[p, i]
+                An[a] = s
+            if na > 0:
+                if not _gram_solve(C, act, na, An, r, G, Lg):
+                    return -1
+            zz = 0.0
+            for i in range(n):
+                s = C[p, i]
+                for a in range(na):
+                    s -= C[act[a], i] * r[a]
+                z[i] = s
+                zz += s * s
+            # partial (dual) step
+            t1 = np.inf
+            l_drop = -1
+            for a in range(na):
+                if r[a] > 1e-14:
+                    t = lam[a] / r[a]
+                    if t < t1:
+                        t1 = t
+                        l_drop = a
+            s_p = -d[p]
+            for i in range(n):
+                s_p += C[p, i] * x[i]
+            if zz <= 1e-20:
+                if l_drop < 0:
+                    return -1  # n_p in the span of the active rows with no way to release: infeasible
+                t = t1
+                for a in range(na):
+                    lam[a] -= t * r[a]
+                lam_p += t
+                # drop l_drop
+                is_act[act[l_drop]] = False
+                for a in range(l_drop, na - 1):
+                    act[a] = act[a + 1]
+                    lam[a] = lam[a + 1]
+                na -= 1
+                continue
+            t2 = -s_p / zz
+            t = t2 if t2 <= t1 else t1
+            for i in range(n):
+                x[i] += t * z[i]
+            for a in range(na):
+                lam[a] -= t * r[a]
+            lam_p += t
+            if t2 <= t1:
+                if na >= n + 1:
+                    return -1
+                act[na] = p
+                lam[na] = lam_p
+                is_act[p] = True
+                na += 1
+                break
+            is_act[act[l_drop]] = False
+            for a in range(l_drop, na - 1):
+                act[a] = act[a + 1]
+                lam[a] = lam[a + 1]
+            na -= 1
+
+
+@nb.njit(**_JIT)
+def qp_kernel(u_nom, A, b, lb, ub, span, feas_tol, use_fast, max_fast, u, resid, C, d, work):
+    """The safety QP (module doc); returns a status code (QP_*), u and resid = A u − b.
+
+    C (R + 2n, n), d (R + 2n,): scratch for the stacked normalised system. work: ≥ 8n + 4R floats.
+    """
+    R, n = A.shape
+    tot = 0.0
+    for i in range(n):
+        tot += u_nom[i]
+    for j in range(R):
+        tot += b[j]
+        for i in range(n):
+            tot += A[j, i]
+    if not math.isfinite(tot):
+        return QP_DEFER  # the caller reports invalid_input
+    rs = work[:R]
+    tol = work[R:2 * R]
+    uc = work[2 * R:2 * R + n]
+    # box projection and the row scales of esocbf_gym.qp._row_scale
+    for i in range(n):
+        x = u_nom[i]
+        uc[i] = lb[i] if x < lb[i] else (ub[i] if x > ub[i] else x)
+    for j in range(R):
+        s = abs(b[j])
+        for i in range(n):
+            s += abs(A[j, i]) * span[i]
+        rs[j] = s
+        tol[j] = feas_tol * s
+    if _resid_ok(A, b, uc, tol, resid):
+        for i in range(n):
+            u[i] = uc[i]
+        return QP_UNCONSTRAINED
+    if not use_fast:
+        return QP_DEFER
+    # fast path: violated rows by distance to their hyperplane, most violated first
+    t_ev = work[2 * R + n:2 * R + 3 * n]
+    d_ev = work[2 * R + 3 * n:2 * R + 5 * n]
+    cand = work[2 * R + 5 * n:2 * R + 6 * n]
+    dist = work[2 * R + 6 * n:3 * R + 6 * n]
+    order = np.empty(R, dtype=np.int64)
+    nv = 0
+    for j in range(R):
+        if resid[j] < -tol[j]:
+            nrm = 0.0
+            for i in range(n):
+                nrm += A[j, i] * A[j, i]
+            nrm = math.sqrt(nrm)
+            dist[nv] = -resid[j] / (nrm if nrm > 1e-300 else 1e-300)
+            order[nv] = j
+            nv += 1
+    # stable sort by decreasing distance (insertion sort, nv is small)
+    for i in range(1, nv):
+        dk = dist[i]
+        ok_ = order[i]
+        j = i - 1
+        while j >= 0 and dist[j] < dk:
+            dist[j + 1] = dist[j]
+            order[j + 1] = order[j]
+            j -= 1
+        dist[j + 1] = dk
+        order[j + 1] = ok_
+    ntry = nv if nv < max_fast else max_fast
+    for t in range(ntry):
+        j = order[t]
+        if not _one_row_box(u_nom, A[j], b[j], lb, ub, cand, t_ev, d_ev):
+            return QP_DEFER  # row j alone is infeasible with the box: the caller relaxes
+        if _resid_ok(A, b, cand, tol, resid):
+            for i in range(n):
+                u[i] = cand[i]
+            return QP_FAST
+    # exact dual active set on rows + box, each row normalised
+    m = 0
+    for j in range(R):
+        nrm = 0.0
+        for i in range(n):
+            nrm += A[j, i] * A[j, i]
+        nrm = math.sqrt(nrm)
+        if nrm == 0.0:
+            if b[j] > tol[j]:
+                return QP_DEFER
+            continue
+        for i in range(n):
+            C[m, i] = A[j, i] / nrm
+        d[m] = b[j] / nrm
+        m += 1
+    for i in range(n):
+        for c in range(n):
+            C[m, c] = 0.0
+            C[m + 1, c] = 0.0
+        C[m, i] = 1.0
+        d[m] = lb[i]
+        C[m + 1, i] = -1.0
+        d[m + 1] = -ub[i]
+        m += 2
+    Cm = C[:m]
+    dm = d[:m]
+    act = np.empty(n + 1, dtype=np.int64)
+    lam = np.empty(n + 1)
+    x = cand
+    na = _dual_active_set(u_nom, Cm, dm, x, act, lam, 10 * (m + n))
+    if na < 0:
+        return QP_DEFER
+    # closed-form re-solve on the active set: x = u_nom + C_actᵀ ν, C_act C_actᵀ ν = d_act − C_act u_nom
+    if na > 0:
+        G = np.empty((na, na))
+        Lg = np.empty((na, na))
+        rhs = np.empty(na)
+        nu = np.empty(na)
+        for a in range(na):
+            s = dm[act[a]]
+            for i in range(n):
+                s -= Cm[act[a], i] * u_nom[i]
+            rhs[a] = s
+        if _gram_solve(Cm, act, na, rhs, nu, G, Lg):
+            good = True
+            for a in range(na):
+                if nu[a] < -1e-12 * (1.0 + abs(nu[a])):
+                    good = False
+            if good:
+                for i in range(n):
+                    s = u_nom[i]
+                    for a in range(na):
+                        s += Cm[act[a], i] * nu[a]
+                    x[i] = s
+    for i in range(n):
+        xi = x[i]
+        # certify box feasibility to the span tolerance, then clip round-off
+        if xi < lb[i] - 1e-9 * span[i] or xi > ub[i] + 1e-9 * span[i]:
+            return QP_DEFER
+        u[i] = lb[i] if xi < lb[i] else (ub[i] if xi > ub[i] else xi)
+    if not _resid_ok(A, b, u, tol, resid):
+        return QP_DEFER
+    return QP_OPTIMAL
+
+
+# ============================================================================================
+# observer
+# ============================================================================================
+@nb.njit(**_JIT)
+def observer_kernel(F, buf, nxt, meas, u, minv_u, mode, P, W, hist, ptr, Lf):
+    """One ESO period: buf = [ẑ1 ẑ2 ẑ3 | q_k | q_{k−1} | w] (esocbf_gym.observer.ESO layout).
+
+    ``meas`` is q_k (ESO) — for the predictive ESO pass the measurement q_k and a history
+    ``hist`` (L, n) with ring pointer ``ptr``: z_p = q_k + ẑ1 − ẑ1(k − L) replaces it (eq. 22) and
+    the history advances. w = M(meas)⁻¹u from the chain model (mode 0), the given ``minv_u``
+    (mode 1) or a solve with the lower Cholesky factor ``Lf`` (mode 2: M at the estimate).
+    Writes z_p into meas. Returns the new ring pointer, or −1 if M was not positive definite.
+    """
+    n = u.shape[0]
+    L = hist.shape[0]
+    if L > 0:
+        for i in range(n):
+            z1 = buf[i]
+            old = hist[ptr, i]
+            meas[i] = meas[i] + (z1 - old)
+            hist[ptr, i] = z1
+        ptr = (ptr + 1) % L
+    for i in range(n):
+        buf[3 * n + i] = meas[i]
+    w = buf[5 * n:6 * n]
+    if mode == 1:
+        for i in range(n):
+            w[i] = minv_u[i]
+    elif mode == 2:
+        for i in range(n):
+            w[i] = u[i]
+        _chol_solve(Lf, w)
+    else:
+        if not chain_minv_u(P, meas, u, w, W):
+            return -1
+    m3, m6 = F.shape
+    for r in range(m3):
+        s = 0.0
+        for c in range(m6):
+            s += F[r, c] * buf[c]
+        nxt[r] = s
+    for r in range(m3):
+        buf[r] = nxt[r]
+    for i in range(n):
+        buf[4 * n + i] = buf[3 * n + i]
+    return ptr
+
+
+# ============================================================================================
+# fused per-step entry points on one arena (the wrapper's buffers are views of it)
+# ============================================================================================
+ARENA_FIELDS = ("M", "L", "Minv", "JMinv", "G", "p", "J", "Jdv", "a", "drift", "A", "b", "h", "hd", "psi1",
+                "l2", "e", "reff", "q", "u_nom", "u", "resid", "brake", "mvals", "W", "C", "d", "qpw", "minv",
+                "meas", "uc")
+CONST_FIELDS = ("ca", "cd", "rob_w", "lb", "ub", "span", "qlim", "scal")
+
+
+def arena_shapes(n: int, K: int, R: int) -> dict[str, tuple[int, ...]]:
+    return {
+        "M": (n, n), "L": (n, n), "Minv": (n, n), "JMinv": (3, n), "G": (n,), "p": (3,), "J": (3, n),
+        "Jdv": (3,), "a": (n,), "drift": (n,), "A": (R, n), "b": (R,), "h": (K,), "hd": (K,), "psi1": (K,),
+        "l2": (K,), "e": (K, 3), "reff": (K,), "q": (n,), "u_nom": (n,), "u": (n,), "resid": (R,),
+        "brake": (n,), "mvals": (3,), "W": (work_size(n) + 2 * n * n,), "C": (R + 2 * n, n), "d": (R + 2 * n,),
+        "qpw": (3 * R + 8 * n,), "minv": (n,), "meas": (n,), "uc": (n,),
+    }
+
+
+def const_shapes(n: int) -> dict[str, tuple[int, ...]]:
+    # scal: k1, k2, brake_gain, feas_tol, use_fast, max_fast, kv, use_qlim, use_vel
+    return {"ca": (n,), "cd": (n,), "rob_w": (n,), "lb": (n,), "ub": (n,), "span": (n,), "qlim": (2, n),
+            "scal": (9,)}
+
+
+def offsets(shapes: dict[str, tuple[int, ...]], names) -> np.ndarray:
+    off = [0]
+    for name in names:
+        off.append(off[-1] + int(np.prod(shapes[name])))
+    return np.asarray(off, dtype=np.int64)
+
+
+def views(buf: np.ndarray, shapes, names, off) -> dict[str, np.ndarray]:
+    return {name: buf[off[i]:off[i + 1]].reshape(shapes[name]) for i, name in enumerate(names)}
+
+
+@nb.njit(**_JIT)
+def _v1(X, off, i):
+    return X[off[i]:off[i + 1]]
+
+
+@nb.njit(**_JIT)
+def _v2(X, off, i, r, c):
+    return X[off[i]:off[i + 1]].reshape((r, c))
+
+
+@nb.njit(**_JIT)
+def pre_kernel(P, X, off, Cst, coff, zbuf, hist, ptr, mtab, k, centers, radii):
+    """Model terms at (ẑ1, a), margin at step k, rows; returns a bit mask:
+    1 = every barrier row meets Theorem 1's premise (ĥ > 0, ψ1 ≥ 0), 2 = clip(u_nom) meets the
+    barrier rows, 4 = M(ẑ1) is not positive definite (nothing else is valid then)."""
+    n = int(P[0])
+    K = centers.shape[0]
+    R = (off[11] - off[10]) // n
+    M = _v2(X, off, 0, n, n)
+    L = _v2(X, off, 1, n, n)
+    Minv = _v2(X, off, 2, n, n)
+    JMinv = _v2(X, off, 3, 3, n)
+    G = _v1(X, off, 4)
+    p = _v1(X, off, 5)
+    J = _v2(X, off, 6, 3, n)
+    Jdv = _v1(X, off, 7)
+    a = _v1(X, off, 8)
+    drift = _v1(X, off, 9)
+    A = _v2(X, off, 10, R, n)
+    b = _v1(X, off, 11)
+    h = _v1(X, off, 12)
+    hd = _v1(X, off, 13)
+    psi1 = _v1(X, off, 14)
+    l2 = _v1(X, off, 15)
+    e = _v2(X, off, 16, K, 3)
+    reff = _v1(X, off, 17)
+    q = _v1(X, off, 18)
+    u_nom = _v1(X, off, 19)
+    brake = _v1(X, off, 22)
+    mv = _v1(X, off, 23)
+    W = _v1(X, off, 24)
+    ca = _v1(Cst, coff, 0)
+    cd = _v1(Cst, coff, 1)
+    rob_w = _v1(Cst, coff, 2)
+    lb = _v1(Cst, coff, 3)
+    ub = _v1(Cst, coff, 4)
+    qlim2 = _v2(Cst, coff, 6, 2, n)
+    sc = _v1(Cst, coff, 7)
+    k1, k2, bg = sc[0], sc[1], sc[2]
+    z1 = zbuf[:n]
+    z2 = zbuf[n:2 * n]
+    z3 = zbuf[2 * n:3 * n]
+    Lh = hist.shape[0]
+    for i in range(n):
+        # innovation: q − ẑ1 (ESO) or z_p − ẑ1 = q − ẑ1(k − L) (PESO)
+        err = q[i] - (hist[ptr, i] if Lh > 0 else z1[i])
+        a[i] = z2[i] + ca[i] * err
+        drift[i] = z3[i] + cd[i] * err
+    T = mtab.shape[0]
+    if k >= T - 1:
+        mrow = mtab[T - 1]
+        m, md, mdd = mrow[0], 0.0, 0.0
+    else:
+        mrow = mtab[k]
+        m, md, mdd = mrow[0], mrow[1], mrow[2]
+    mv[0] = m
+    mv[1] = md
+    mv[2] = mdd
+    vb = mrow[3:3 + n]
+    if not chain_terms(P, z1, a, M, L, Minv, JMinv, G, p, J, Jdv, W):
+        return 4
+    qlim = np.empty((3, n))
+    if sc[7] > 0.0:
+        for i in range(n):
+            qlim[0, i] = qlim2[0, i]
+            qlim[1, i] = qlim2[1, i]
+        qlim[2, 0] = sc[6]
+        qlim[2, 1] = sc[8]
+        ql = qlim
+    else:
+        ql = qlim[:0]
+    flags = rows_kernel(p, J, JMinv, Jdv, Minv, a, drift, centers, radii, m, md, mdd, k1, k2,
+                        rob_w, vb, A, b, h, hd, psi1, l2, e, reff, ql, z2)
+    # braking torque G − M (brake_gain ẑ2), clipped
+    for i in range(n):
+        s = G[i]
+        for c in range(n):
+            s -= M[i, c] * (bg * z2[c])
+        brake[i] = lb[i] if s < lb[i] else (ub[i] if s > ub[i] else s)
+    # does clip(u_nom) meet the barrier rows? (bumpless hand-over test of the start phase)
+    nom_ok = True
+    for j in range(K):
+        s = 0.0
+        for i in range(n):
+            x = u_nom[i]
+            x = lb[i] if x < lb[i] else (ub[i] if x > ub[i] else x)
+            s += A[j, i] * x
+        if not s >= b[j]:
+            nom_ok = False
+    return flags + (2 if nom_ok else 0)
+
+
+@nb.njit(**_JIT)
+def qp_step(X, off, Cst, coff, n):
+    R = (off[11] - off[10]) // n
+    A = _v2(X, off, 10, R, n)
+    sc = _v1(Cst, coff, 7)
+    return qp_kernel(_v1(X, off, 19), A, _v1(X, off, 11), _v1(Cst, coff, 3), _v1(Cst, coff, 4),
+                     _v1(Cst, coff, 5), sc[3], sc[4] > 0.0, int(sc[5]), _v1(X, off, 20), _v1(X, off, 21),
+                     _v2(X, off, 25, R + 2 * n, n), _v1(X, off, 26), _v1(X, off, 27))
+
+
+@nb.njit(**_JIT)
+def obs_step(F, zbuf, nxt, X, off, P, hist, ptr, mode):
+    """Observer period with the arena's q (measurement) and u (applied torque); mode as in
+    observer_kernel (0: M at the measurement, 2: the factor at ẑ1 computed by pre_kernel).
+    The measurement actually used (q or z_p) is left in the arena's "meas"."""
+    n = int(P[0])
+    meas = _v1(X, off, 29)
+    q = _v1(X, off, 18)
+    for i in range(n):
+        meas[i] = q[i]
+    return observer_kernel(F, zbuf, nxt, meas, _v1(X, off, 20), _v1(X, off, 28), mode, P, _v1(X, off, 24),
+                           hist, ptr, _v2(X, off, 1, n, n))

@@ -1,0 +1,420 @@
+"""`esocbf-gym bench`: what the safety filter costs per step, against MuJoCo's own `mj_step`.
+
+Everything runs in one process on the project's Panda (``envs/assets/panda.xml``) in the paper
+scenario (PandaObstacle-v0, PID nominal ``PIDController.from_env``), so the states are the real
+ones: the QP is inactive while the arm rests, and intervenes from ≈ 4.5 s to ≈ 6.5 s of the
+7.5 s episode. Every number is also given as a ratio to the median ``mj_step`` *of the same run*:
+the machine may be shared and absolute microseconds drift, ratios much less.
+
+Measured (after a warm-up episode):
+
+* ``mj_step``: one ``mujoco.mj_step`` of the Panda, on a mirror of the filtered env's state,
+  timed every step interleaved with everything else;
+* ``filter step``: ``ESOCBFSafetyFilter.step`` minus the inner ``env.step`` (timed by a shim
+  just inside the filter), i.e. all the filter adds per step: checks, observer, margin, model,
+  rows, QP, info; reported over all steps, over the steps where the QP was active (some row
+  violated at the clipped nominal: ``fast_path``/``optimal``/``relaxed``) and where it was not;
+* ``env.step + filter`` and ``env.step (no filter)``: the whole step a user sees, filtered and
+  unfiltered (a second, unfiltered env stepped in lockstep);
+* the filter's parts, replayed on the recorded states of the episode (each call timed alone,
+  interleaved with ``mj_step``): observer update (M⁻¹u at the measured q — a second mass
+  matrix — and at the estimate), margin look-up, robot-model terms (M, M⁻¹, J M⁻¹, p, J, J̇v),
+  barrier + joint-limit rows, QP solve;
+* optionally the batched filter (`esocbf_gym.batched`) per environment for N environments.
+
+Usage: ``esocbf-gym bench [--obstacles 10] [--solver piqp] [--episodes 2] [--json out.json]``
+(also ``python scripts/bench.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+# Nothing heavy at import: the CLI imports this module to build its parser.
+
+ACTIVE_STATUSES = ("fast_path", "optimal", "relaxed", "fallback_brake")
+
+
+# ============================================================================================ CLI
+def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
+    """Options of ``esocbf-gym bench`` (called by esocbf_gym.cli)."""
+    parser.description = __doc__.splitlines()[0]
+    parser.add_argument("--obstacles", type=int, nargs="+", default=[1, 10],
+                        help="obstacle counts to benchmark (the paper's sphere first, the others off "
+                             "the path); default: 1 10")
+    parser.add_argument("--solver", default="piqp", help="FilterConfig.solver (default piqp)")
+    parser.add_argument("--episodes", type=int, default=2,
+                        help="timed episodes of 7500 steps per configuration, after one warm-up episode")
+    parser.add_argument("--batch", type=int, nargs="*", default=[1, 8, 64],
+                        help="environment counts for the batched filter (default 1 8 64; none: skip)")
+    parser.add_argument("--batch-steps", type=int, default=7500, help="steps per batched run")
+    parser.add_argument("--mass-matrix-at", choices=["measured", "estimate"], default=None,
+                        help="FilterConfig.mass_matrix_at for the live runs (default: the config's)")
+    parser.add_argument("--no-accel-rows", action="store_true",
+                        help="FilterConfig.accel_limit_scale=0 (barrier rows only)")
+    parser.add_argument("--backend", choices=["auto", "numba", "python"], default="auto",
+                        help="the filter's compute backend (ESOCBFSafetyFilter(kernels=...))")
+    parser.add_argument("--json", type=Path, default=None, help="write the results as JSON")
+    parser.add_argument("--quick", action="store_true", help="short episodes (smoke test)")
+
+
+def run(name: str, args: argparse.Namespace) -> int:
+    """Entry point of ``esocbf-gym bench``."""
+    res = benchmark(
+        obstacles=args.obstacles, solver=args.solver, episodes=args.episodes, batch=args.batch,
+        batch_steps=args.batch_steps, mass_matrix_at=args.mass_matrix_at,
+        accel_rows=not args.no_accel_rows, backend=args.backend, quick=args.quick,
+    )
+    print(format_table(res))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(res, indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
+# ============================================================================================ stats
+def _stats(us: Any, ref: float) -> dict[str, float]:
+    import numpy as np
+
+    us = np.asarray(us, dtype=float)
+    if us.size == 0:
+        return {"n": 0}
+    med, p90, p99 = np.percentile(us, [50, 90, 99])
+    mx = float(us.max())
+    return {
+        "n": int(us.size), "median_us": float(med), "p90_us": float(p90), "p99_us": float(p99),
+        "max_us": mx, "mean_us": float(us.mean()),
+        "median_x": float(med / ref), "p90_x": float(p90 / ref), "p99_x": float(p99 / ref), "max_x": mx / ref,
+    }
+
+
+# ============================================================================================ scenario
+def _extra_obstacles(k: int):
+    """The paper's sphere plus k − 1 spheres of the same radius off the reference path (deterministic)."""
+    import numpy as np
+
+    from esocbf_gym.envs.spec import PAPER_OBSTACLE_CENTER, PAPER_OBSTACLE_RADIUS
+
+    centers = [np.asarray(PAPER_OBSTACLE_CENTER, float)]
+    # a ring around the path's start/end region, 0.25-0.35 m away from the paper's obstacle
+    for i in range(k - 1):
+        ang = 2 * np.pi * i / max(1, k - 1)
+        centers.append(np.array([0.35 + 0.3 * np.cos(ang), 0.3 * np.sin(ang), 0.2 + 0.05 * (i % 3)]))
+    return np.array(centers), np.full(k, float(PAPER_OBSTACLE_RADIUS))
+
+
+class _Timed:
+    """Shim just inside the filter: times the inner env.step (perf_counter_ns)."""
+
+    def __init__(self, env: Any) -> None:
+        import gymnasium as gym
+
+        class Shim(gym.Wrapper):
+            last_ns = 0
+
+            def step(self, action):  # noqa: ANN001, ANN202
+                t0 = time.perf_counter_ns()
+                out = self.env.step(action)
+                self.last_ns = time.perf_counter_ns() - t0
+                return out
+
+        self.env = Shim(env)
+
+
+def _make_filtered(k: int, solver: str, mass_matrix_at: str | None, accel_rows: bool, backend: str):
+    import gymnasium as gym
+
+    import esocbf_gym  # noqa: F401
+    from esocbf_gym import ESOCBFSafetyFilter, FilterConfig
+
+    centers, radii = _extra_obstacles(k)
+    inner = gym.make("esocbf_gym/PandaObstacle-v0", obstacle_center=centers, obstacle_radius=radii)
+    shim = _Timed(inner).env
+    over: dict[str, Any] = {"solver": solver}
+    if mass_matrix_at is not None:
+        over["mass_matrix_at"] = mass_matrix_at
+    if not accel_rows:
+        over["accel_limit_scale"] = 0.0
+    kw = {} if backend == "auto" else {"kernels": backend == "numba"}
+    try:
+        env = ESOCBFSafetyFilter(shim, FilterConfig(**over), **kw)
+    except TypeError:  # a filter without the kernels option
+        env = ESOCBFSafetyFilter(shim, FilterConfig(**over))
+    plain = gym.make("esocbf_gym/PandaObstacle-v0", obstacle_center=centers, obstacle_radius=radii)
+    return env, shim, plain
+
+
+def _live(env: Any, shim: Any, plain: Any, episodes: int, quick: bool, record: bool):
+    """Run the filtered env, an unfiltered twin and a mirrored mj_step in lockstep."""
+    import mujoco
+    import numpy as np
+
+    from esocbf_gym.agents import PIDController
+
+    base = env.unwrapped
+    m = base.model
+    mirror = mujoco.MjData(m)
+    pid, pid_plain = PIDController.from_env(env), PIDController.from_env(plain)
+    clock = time.perf_counter_ns
+    out: dict[str, list] = {k: [] for k in ("mj", "outer", "inner", "plain", "status", "phase", "t")}
+    rec: list[dict[str, Any]] = []
+    max_steps = 1500 if quick else None
+    for ep in range(episodes):
+        pid.reset()
+        pid_plain.reset()
+        obs, _ = env.reset(seed=ep)
+        obs_p, _ = plain.reset(seed=ep)
+        done = done_p = False
+        steps = 0
+        while not done:
+            action, _ = pid.predict(obs)
+            # the filter's inputs at this step, for the component replay
+            if record:
+                f = env
+                rec.append({"k": f._k, "q": f._q_k.copy(), "z": f.observer.z_hat.copy(),
+                            "qprev": f.observer._qprev.copy(), "u_nom": np.array(action, float),
+                            "phase": f._phase})
+            # reference mj_step on a copy of the true state
+            mirror.qpos[:] = base.data.qpos
+            mirror.qvel[:] = base.data.qvel
+            mirror.ctrl[:] = base.data.ctrl
+            mirror.qfrc_applied[:] = base.data.qfrc_applied
+            t0 = clock()
+            mujoco.mj_step(m, mirror)
+            t1 = clock()
+            obs, _, term, trunc, info = env.step(action)
+            t2 = clock()
+            if not done_p:
+                a_p, _ = pid_plain.predict(obs_p)
+                t3 = clock()
+                obs_p, _, term_p, trunc_p, _ = plain.step(a_p)
+                t4 = clock()
+                out["plain"].append((t4 - t3) / 1e3)
+                done_p = term_p or trunc_p
+            sf = info["safety_filter"]
+            out["mj"].append((t1 - t0) / 1e3)
+            out["outer"].append((t2 - t1) / 1e3)
+            out["inner"].append(shim.last_ns / 1e3)
+            out["status"].append(sf["qp_status"])
+            out["phase"].append(sf["phase"])
+            out["t"].append(sf["t"])
+            if record:
+                rec[-1]["u"] = np.array(sf["u_safe"], float)
+                rec[-1]["status"] = sf["qp_status"]
+            done = term or trunc
+            steps += 1
+            if max_steps is not None and steps >= max_steps:
+                break
+        record = False  # the replay needs one episode
+    return out, rec
+
+
+def _replay(env: Any, rec: list[dict[str, Any]], reps: int):
+    """Time the filter's parts on recorded states, each call alone, interleaved with mj_step."""
+    import mujoco
+    import numpy as np
+
+    f = env
+    base = env.unwrapped
+    m = base.model
+    mirror = mujoco.MjData(m)
+    mujoco.mj_resetData(m, mirror)
+    mirror.qpos[:7] = base.q0
+    clock = time.perf_counter_ns
+    parts = f._bench_parts() if hasattr(f, "_bench_parts") else None
+    if parts is None:
+        return {}
+    names = list(parts["order"])
+    times: dict[str, list[float]] = {k: [] for k in ["mj_step"] + names}
+    qp_active: list[float] = []
+    qp_free: list[float] = []
+    for _ in range(reps):
+        for r in rec:
+            if r["phase"] != "active":
+                continue
+            parts["load"](r)
+            t0 = clock()
+            mujoco.mj_step(m, mirror)
+            times["mj_step"].append((clock() - t0) / 1e3)
+            if mirror.time > 0.5:
+                mujoco.mj_resetData(m, mirror)
+                mirror.qpos[:7] = base.q0
+            for name in names:
+                fn = parts[name]
+                t0 = clock()
+                fn()
+                dt = (clock() - t0) / 1e3
+                times[name].append(dt)
+                if name == "qp":
+                    (qp_active if r["status"] in ACTIVE_STATUSES else qp_free).append(dt)
+    ref = float(np.median(times["mj_step"]))
+    res = {name: _stats(v, ref) for name, v in times.items()}
+    res["qp (QP active)"] = _stats(qp_active, ref)
+    res["qp (unconstrained)"] = _stats(qp_free, ref)
+    res["_order"] = ["mj_step"] + names + ["qp (QP active)", "qp (unconstrained)"]
+    res["_labels"] = parts.get("labels", {})
+    return res
+
+
+def _batched(n_envs: int, steps: int, solver: str, backend: str):
+    """Per-environment cost of the batched filter for n_envs Panda environments."""
+    import mujoco
+    import numpy as np
+
+    try:
+        from esocbf_gym.batched import bench_batched
+    except ImportError:
+        return None
+    return bench_batched(n_envs, steps, solver=solver, backend=backend, mujoco=mujoco, np=np)
+
+
+def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), batch_steps=7500,
+              mass_matrix_at=None, accel_rows=True, backend="auto", quick=False) -> dict[str, Any]:
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+    import numpy as np
+
+    import esocbf_gym
+
+    res: dict[str, Any] = {
+        "meta": {
+            "python": platform.python_version(), "numpy": np.__version__, "mujoco": mujoco.__version__,
+            "esocbf_gym": esocbf_gym.__version__, "machine": platform.machine(), "processor": platform.processor(),
+            "cpus": os.cpu_count(), "solver": solver, "episodes": episodes, "accel_rows": accel_rows,
+            "mass_matrix_at": mass_matrix_at, "backend": backend, "quick": quick,
+            "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        },
+        "runs": {},
+    }
+    for k in obstacles:
+        env, shim, plain = _make_filtered(k, solver, mass_matrix_at, accel_rows, backend)
+        res["meta"].setdefault("kernels", getattr(env, "kernels", False))
+        res["meta"].setdefault("config", env.config.to_dict())
+        _live(env, shim, plain, 1, True, False)  # warm-up (JIT, caches)
+        live, rec = _live(env, shim, plain, max(1, episodes), quick, True)
+        mj = np.asarray(live["mj"])
+        ref = float(np.median(mj))
+        filt = np.asarray(live["outer"]) - np.asarray(live["inner"])
+        st = np.asarray(live["status"])
+        ph = np.asarray(live["phase"])
+        act = np.isin(st, ACTIVE_STATUSES)
+        run: dict[str, Any] = {
+            "mj_step_median_us": ref,
+            "status_counts": {s: int(c) for s, c in zip(*np.unique(st, return_counts=True))},
+            "live": {
+                "mj_step": _stats(mj, ref),
+                "filter step": _stats(filt, ref),
+                "filter step (active phase)": _stats(filt[ph == "active"], ref),
+                "filter step (QP active)": _stats(filt[act], ref),
+                "filter step (QP unconstrained)": _stats(filt[(ph == "active") & ~act], ref),
+                "filter step (start phase, pass)": _stats(filt[ph == "start"], ref),
+                "env.step + filter": _stats(live["outer"], ref),
+                "env.step (no filter)": _stats(live["plain"], ref),
+            },
+        }
+        qp_t = [(i, s) for i, s in enumerate(st)]
+        active_t = np.asarray(live["t"])[act]
+        if active_t.size:
+            run["qp_active_window_s"] = [float(active_t.min()), float(active_t.max())]
+        run["parts"] = _replay(env, rec, 1 if quick else 3)
+        res["runs"][f"K={k}"] = run
+        env.close()
+        plain.close()
+        del qp_t
+    res["batched"] = {}
+    for nb in batch or ():
+        r = _batched(nb, 500 if quick else batch_steps, solver, backend)
+        if r is not None:
+            res["batched"][f"N={nb}"] = r
+    res["targets"] = _targets(res)
+    return res
+
+
+def _targets(res: dict[str, Any]) -> list[dict[str, Any]]:
+    out = []
+    runs = res["runs"]
+
+    def add(label, value, limit):
+        out.append({"target": label, "value_x": value, "limit_x": limit,
+                    "met": (value is not None and value <= limit)})
+
+    if "K=1" in runs:
+        f = runs["K=1"]["live"]["filter step"]
+        add("filter step, 1 obstacle: median ≤ 2 × mj_step", f.get("median_x"), 2.0)
+        add("filter step, 1 obstacle: p99 ≤ 10 × mj_step", f.get("p99_x"), 10.0)
+    if "K=10" in runs:
+        f = runs["K=10"]["live"]["filter step"]
+        add("filter step, 10 obstacles: median ≤ 4 × mj_step", f.get("median_x"), 4.0)
+    b = res.get("batched", {}).get("N=64")
+    if b:
+        add("batched N=64: per-env filter cost (median) ≤ 1 × mj_step", b["per_env_filter"].get("median_x"), 1.0)
+    return out
+
+
+# ============================================================================================ output
+def _row(name: str, s: dict[str, float]) -> str:
+    if not s or s.get("n", 0) == 0:
+        return f"| {name} | – | – | – | – | – | – | 0 |"
+    return (f"| {name} | {s['median_us']:.1f} | {s['p90_us']:.1f} | {s['p99_us']:.1f} | {s['max_us']:.0f} | "
+            f"{s['median_x']:.2f} | {s['p99_x']:.2f} | {s['n']} |")
+
+
+HEADER = ("| what | median µs | p90 µs | p99 µs | max µs | median / mj_step | p99 / mj_step | n |\n"
+          "|---|---:|---:|---:|---:|---:|---:|---:|")
+
+
+def format_table(res: dict[str, Any]) -> str:
+    meta = res["meta"]
+    lines = [f"esocbf-gym bench: python {meta['python']}, numpy {meta['numpy']}, mujoco {meta['mujoco']}, "
+             f"{meta['cpus']} cpus, solver {meta['solver']}, kernels {meta.get('kernels')}, "
+             f"accel rows {meta['accel_rows']}, {meta['date']}"]
+    for key, run in res["runs"].items():
+        lines.append("")
+        win = run.get("qp_active_window_s")
+        lines.append(f"### {key} (mj_step median {run['mj_step_median_us']:.2f} µs; statuses {run['status_counts']}"
+                     + (f"; QP active between {win[0]:.2f} s and {win[1]:.2f} s)" if win else ")"))
+        lines.append("")
+        lines.append(HEADER)
+        for name, s in run["live"].items():
+            lines.append(_row(name, s))
+        parts = run.get("parts") or {}
+        labels = parts.get("_labels", {})
+        for name in parts.get("_order", []):
+            lines.append(_row(f"part: {labels.get(name, name)}", parts[name]))
+    if res.get("batched"):
+        lines.append("")
+        lines.append("### batched filter (per environment, one obstacle)")
+        lines.append("")
+        lines.append(HEADER)
+        for key, b in res["batched"].items():
+            lines.append(_row(f"{key}: mj_step (one env)", b["mj_step"]))
+            lines.append(_row(f"{key}: filter per env", b["per_env_filter"]))
+            if "per_env_vector_step" in b:
+                lines.append(_row(f"{key}: vector env.step + filter, per env", b["per_env_vector_step"]))
+    if res.get("targets"):
+        lines.append("")
+        lines.append("| target | measured (× mj_step) | met |")
+        lines.append("|---|---:|---|")
+        for t in res["targets"]:
+            v = t["value_x"]
+            lines.append(f"| {t['target']} | {'–' if v is None else f'{v:.2f}'} | {'yes' if t['met'] else 'no'} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="bench")
+    add_arguments("bench", parser)
+    return run("bench", parser.parse_args(argv))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
