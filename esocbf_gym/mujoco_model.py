@@ -12,8 +12,8 @@ the `esocbf_gym.robot_model.RobotModel` protocol (like `PinocchioRobotModel`) on
   free objects, a Reacher's target) is **held** at the values of `held_qpos` (default: the model's
   `qpos0`) with zero velocity: their motion is part of the unknown Δd the ESO estimates;
 * an **end-effector point** given as a site, or as a body plus an offset in the body frame
-  (`ee_offset="com"` uses the body's centre of mass, which is what Gymnasium's
-  `get_body_com` reports).
+  (`ee_offset="com"` uses the body's centre of mass, ``body_ipos``; note that Gymnasium's
+  `get_body_com` despite its name returns the body *origin*, ``xpos``).
 
 What each term is, and how it is computed (all at (q, v), SI units)
 ------------------------------------------------------------------

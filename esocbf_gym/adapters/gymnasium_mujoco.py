@@ -4,8 +4,10 @@ What the adapter does
 ---------------------
 * **Robot model**: `MuJoCoRobotModel` on a copy of ``env.unwrapped.model`` for the arm's joints
   (Reacher: joint0, joint1; Pusher: the seven ``r_*_joint``), end-effector point Reacher's
-  ``fingertip`` body, Pusher's ``tips_arm`` body at its centre of mass (the point the Pusher
-  observation reports). The target/object/goal slide joints are held (they are other trees).
+  ``fingertip`` body, Pusher's ``tips_arm`` body at its centre of mass, i.e. midway between its
+  two tip spheres, 0.1 m beyond the body origin (the wrist) that the Pusher observation reports
+  as "tips_arm" (pass ``ee_offset=None`` for that point). The target/object/goal slide joints are
+  held (they are other trees).
 * **Action**: the envs' actions are motor ctrl; the joint torque is gear·ctrl (Reacher: gear 200,
   ctrlrange ±1 → ±200 N·m; Pusher: gear 1, ctrlrange ±2 → ±2 N·m). `JointTorqueAction` makes the
   action joint torque (the filter's unit); with ``action_units="env"`` the factory puts a scaling
@@ -43,7 +45,8 @@ from esocbf_gym.adapters import (
 )
 from esocbf_gym.mujoco_model import MuJoCoRobotModel, joint_actuation
 
-__all__ = ["PRESETS", "gymnasium_mujoco_adapter", "make_gymnasium_mujoco_filtered", "EnvUnitsAction"]
+__all__ = ["PRESETS", "EnvUnitsAction", "gymnasium_mujoco_adapter", "make_gymnasium_mujoco_filtered",
+           "recommended_config"]
 
 PUSHER_JOINTS = (
     "r_shoulder_pan_joint",
@@ -55,22 +58,36 @@ PUSHER_JOINTS = (
     "r_wrist_roll_joint",
 )
 
-#: Per env class: joints, end-effector point and how to build q_from_obs (a factory: the Reacher's
-#: unwrapping callable keeps state, so every adapter gets its own).
+#: Per env class: joints, end-effector point, how to build q_from_obs (a factory: the Reacher's
+#: unwrapping callable keeps state, so every adapter gets its own) and the FilterConfig fields
+#: `make_gymnasium_mujoco_filtered` uses when no config is given (chosen in
+#: docs/results/wrap/README_section.md: ω·dt ≈ 0.3–0.4, class-K gains with k·dt ≤ 0.2 (Pusher at 20 Hz: k = 2, k·dt = 0.1; k = 3 violated on 1 of 10 seeds), δ covering
+#: the damping term, "hold" start because the nominal heads for the obstacle from t = 0).
 PRESETS: dict[str, dict[str, Any]] = {
     "ReacherEnv": {
         "joints": ("joint0", "joint1"),
         "ee_body": "fingertip",
         "ee_offset": None,
         "q_from_obs": lambda: AnglesFromCosSin(slice(0, 2), slice(2, 4)),
+        "filter": {"omega": 15.0, "delta": 10.0, "k1": 10.0, "k2": 5.0, "start": "hold", "max_hold_time": 0.4},
     },
     "PusherEnv": {
         "joints": PUSHER_JOINTS,
         "ee_body": "tips_arm",
         "ee_offset": "com",
         "q_from_obs": lambda: ObsSlice(0, 7),
+        "filter": {"omega": 8.0, "delta": 5.0, "k1": 2.0, "k2": 2.0, "start": "hold", "max_hold_time": 1.0},
     },
 }
+
+
+def recommended_config(env: gym.Env, **overrides: Any) -> Any:
+    """The preset FilterConfig of a Reacher/Pusher env (FilterConfig defaults for other envs)."""
+    from esocbf_gym.config import FilterConfig
+
+    fields = dict(PRESETS.get(type(env.unwrapped).__name__, {}).get("filter", {}))
+    fields.update(overrides)
+    return FilterConfig(**fields)
 
 
 def gymnasium_mujoco_adapter(
@@ -196,6 +213,7 @@ def make_gymnasium_mujoco_filtered(
 
     ``action_units="torque"`` (default): the filtered env's action is joint torque (N·m);
     ``"env"``: the env's original action units (ctrl), scaled to torque before the filter.
+    ``config=None`` uses `recommended_config` (the family's preset), not FilterConfig's defaults.
     """
     from esocbf_gym.adapters import AdaptedSafetyFilter
 
@@ -205,6 +223,8 @@ def make_gymnasium_mujoco_filtered(
         env = gym.make(env, **(make_kwargs or {}))
     raw_space = env.action_space
     kw = gymnasium_mujoco_adapter(env, obstacle=obstacle, obstacles=obstacles, **adapter_kwargs)
+    if config is None:
+        config = recommended_config(env)
     filtered = AdaptedSafetyFilter(**kw, config=config, **(filter_kwargs or {}))
     if action_units == "env":
         act = joint_actuation(env.unwrapped.model, kw["robot_model"].joint_names)

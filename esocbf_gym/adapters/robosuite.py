@@ -72,11 +72,14 @@ from esocbf_gym.adapters import (
 from esocbf_gym.mujoco_model import MuJoCoRobotModel, joint_actuation
 
 __all__ = ["RobosuiteTorqueEnv", "make_robosuite_env", "robosuite_adapter", "make_robosuite_filtered",
-           "obs_layout", "MAX_CONTROL_FREQ"]
+           "obs_layout", "MAX_CONTROL_FREQ", "RECOMMENDED_FILTER", "joint_torque_controller_config"]
 
 #: robosuite's simulation timestep is 0.002 s: one substep per action at 500 Hz.
 MAX_CONTROL_FREQ = 500
 _IDENTITY_RANGE = 1000.0
+#: FilterConfig fields `make_robosuite_filtered` uses when no config is given (Panda on Lift at
+#: 500 Hz; see docs/results/wrap/README_section.md).
+RECOMMENDED_FILTER: dict[str, Any] = {"omega": 20.0, "delta": 20.0, "start": "hold", "max_hold_time": 0.5}
 GRAVITY_MODES = ("off", "robosuite")
 
 
@@ -419,9 +422,14 @@ def make_robosuite_filtered(task: str = "Lift", obstacle: tuple[Any, float] | No
                             obstacles: Sequence[tuple[Any, float]] | None = None,
                             adapter_kwargs: dict[str, Any] | None = None, filter_kwargs: dict[str, Any] | None = None,
                             **robosuite_kwargs: Any) -> gym.Env:
-    """`make_robosuite_env` + `robosuite_adapter` + the filter, in one call."""
-    from esocbf_gym.adapters import AdaptedSafetyFilter
+    """`make_robosuite_env` + `robosuite_adapter` + the filter, in one call.
 
+    ``config=None`` uses `RECOMMENDED_FILTER`, not FilterConfig's defaults."""
+    from esocbf_gym.adapters import AdaptedSafetyFilter
+    from esocbf_gym.config import FilterConfig
+
+    if config is None:
+        config = FilterConfig(**RECOMMENDED_FILTER)
     env = make_robosuite_env(task, robot, control_freq=control_freq, horizon=horizon, **robosuite_kwargs)
     kw = robosuite_adapter(env, obstacle=obstacle, obstacles=obstacles, **(adapter_kwargs or {}))
     return AdaptedSafetyFilter(**kw, config=config, **(filter_kwargs or {}))
