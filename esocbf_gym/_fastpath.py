@@ -66,6 +66,7 @@ class FastStep:
         self.V = kn.views(self.X, shapes, kn.ARENA_FIELDS, self.off)
         cshapes = kn.const_shapes(n)
         self.coff = kn.offsets(cshapes, kn.CONST_FIELDS)
+        self.offs = np.concatenate((self.off, self.coff))
         self.Cst = np.zeros(int(self.coff[-1]))
         C = kn.views(self.Cst, cshapes, kn.CONST_FIELDS, self.coff)
         cfg = filt.config
@@ -99,6 +100,11 @@ class FastStep:
         self.qp = filt.qp
         self.report_timing = cfg.report_timing
         self.start_hold = cfg.start == "hold"
+        # the spec's q_from_obs is obs[..., joint_position_slice]: read the slice directly
+        spec = getattr(filt.env.unwrapped, "safety_spec", None)
+        qf = filt._q_from_obs
+        self.q_slice = spec.joint_position_slice if (spec is not None and getattr(qf, "__func__", None)
+                                                     is type(spec).q_from_obs) else None
 
     def reset(self, filt: Any) -> None:
         """Per-episode data: the margin table as one (T, 3 + n) array."""
@@ -108,21 +114,30 @@ class FastStep:
         tab[:, 0], tab[:, 1], tab[:, 2] = t.m, t.m_dot, t.m_ddot
         tab[:, 3:] = t.vel_bound
         self.mtab = tab
+        np.copyto(self.V["cen"], filt.centers)
+        np.copyto(self.V["rad"], filt.radii)
 
     def warmup(self) -> None:
         """Compile (or load from the cache) every kernel once."""
-        self.kn.pre_kernel(self.P, self.X, self.off, self.Cst, self.coff, self.obs._buf.copy(),
-                           self.nohist, 0, self.mtab, 0, np.zeros((self.K, 3)), np.ones(self.K))
-        self.kn.qp_step(self.X, self.off, self.Cst, self.coff, self.n)
+        self.V["rad"][:] = 1.0
+        self.kn.pre_kernel(self.P, self.X, self.Cst, self.offs, self.obs._buf.copy(), self.nohist, 0, self.mtab, 0)
+        self.kn.qp_step(self.X, self.Cst, self.offs, self.n)
         buf = self.obs._buf.copy()
-        self.kn.obs_step(self.obs._F, buf, np.zeros(3 * self.n), self.X, self.off, self.P, self.nohist, 0, 0)
+        self.kn.obs_step(self.obs._F, buf, self.X, self.offs, self.P, self.nohist, 0, 0)
         self.X[:] = 0.0
 
     # ------------------------------------------------------------------ the step
     def step(self, filt: Any, action: Any):
-        u_nom = filt._check_action(action)
-        if u_nom is None:
-            return None  # invalid action: the Python path handles the policy
+        n = self.n
+        # cheap acceptance of the usual action (float64 (n,), finite: a·a is finite), else the
+        # filter's full check with its error messages
+        if type(action) is np.ndarray and action.dtype == np.float64 and action.shape == (n,) \
+                and math.isfinite(action.dot(action)):
+            u_nom = action
+        else:
+            u_nom = filt._check_action(action)
+            if u_nom is None:
+                return None  # invalid action: the Python path handles the policy
         kn, V, obs = self.kn, self.V, self.obs
         np.copyto(V["q"], filt._q_k)
         np.copyto(V["u_nom"], u_nom)
@@ -131,8 +146,7 @@ class FastStep:
         else:
             hist, ptr = self.nohist, 0
         k = filt._k
-        flags = kn.pre_kernel(self.P, self.X, self.off, self.Cst, self.coff, obs._buf, hist, ptr, self.mtab, k,
-                              filt.centers, filt.radii)
+        flags = kn.pre_kernel(self.P, self.X, self.Cst, self.offs, obs._buf, hist, ptr, self.mtab, k)
         if flags & 4:
             return None  # M(ẑ1) not positive definite: the Python path reports it
         if filt._phase == "start":
@@ -153,7 +167,7 @@ class FastStep:
                 np.maximum(u, self.lo, out=u)
                 status = "pass"
         else:
-            st = kn.qp_step(self.X, self.off, self.Cst, self.coff, self.n)
+            st = kn.qp_step(self.X, self.Cst, self.offs, n)
             if st == 9:
                 res = self.qp.solve(u_nom, self.A, self.b, brake=V["brake"])
                 np.copyto(u, res.u)
@@ -164,8 +178,8 @@ class FastStep:
         u_out = u.copy()
         out = filt.env.step(u_out)
         o, reward, terminated, truncated, info = out
-        q_next = filt._extract_q(o)
-        p = kn.obs_step(obs._F, obs._buf, obs._next, self.X, self.off, self.P, hist, ptr, self.mode)
+        q_next = self._q(filt, o)
+        p = kn.obs_step(obs._F, obs._buf, self.X, self.offs, self.P, hist, ptr, self.mode)
         if p < 0:
             raise np.linalg.LinAlgError("M(q) is not positive definite at the measurement")
         if self.peso:
@@ -174,11 +188,10 @@ class FastStep:
         obs.k += 1
         filt._q_k = q_next
         filt._k = k + 1
-        d = u_out - u_nom
         info["safety_filter"] = {
-            "u_nom": u_nom.copy(),
+            "u_nom": V["u_nom"].copy(),
             "u_safe": u_out.copy(),
-            "intervened": bool(max(d.max(), -d.min()) > 1e-9),
+            "intervened": bool(V["mvals"][3] > 1e-9),
             "h_hat": self.h.copy(),
             "psi1": self.psi1.copy(),
             "gamma": float(V["mvals"][0]),
@@ -191,6 +204,14 @@ class FastStep:
         }
         return filt._observation(o), reward, terminated, truncated, info
 
+    def _q(self, filt: Any, obs: Any) -> np.ndarray:
+        """filt._extract_q with a cheap test for the usual case (a finite float64 vector)."""
+        if self.q_slice is not None and type(obs) is np.ndarray and obs.dtype == np.float64 and obs.ndim == 1:
+            q = obs[self.q_slice]
+            if q.shape == (self.n,) and math.isfinite(q.dot(q)):
+                return q
+        return filt._extract_q(obs)
+
 
 def finite_vector(x: Any, n: int) -> np.ndarray | None:
     """x as an (n,) float64 array if it is one and finite (cheap test), else None."""
@@ -198,3 +219,76 @@ def finite_vector(x: Any, n: int) -> np.ndarray | None:
         if math.isfinite(float(x.dot(x))):
             return x
     return None
+
+
+def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
+    """esocbf_gym.bench: the compiled path's parts, each one call as the step makes it."""
+    kn, V, X, off = fs.kn, fs.V, fs.X, fs.off
+    obs = fs.obs
+    n = fs.n
+    st: dict[str, Any] = {}
+    scratch = obs._buf.copy()
+    nxt = np.zeros(3 * n)
+    hist = fs.nohist if not fs.peso else obs._hist.copy()
+    mv = np.zeros(3)
+    C = kn.views(fs.Cst, kn.const_shapes(n), kn.CONST_FIELDS, fs.coff)
+    qlim = np.zeros((3, n))
+    if C["scal"][7] > 0:
+        qlim[:2] = C["qlim"]
+        qlim[2, 0], qlim[2, 1] = C["scal"][6], C["scal"][8]
+    else:
+        qlim = qlim[:0]
+    zero = np.zeros(n)
+
+    def load(r: dict[str, Any]) -> None:
+        obs.set_state(r["z"])
+        np.copyto(obs._qprev, r["qprev"])
+        filt._k = r["k"]
+        st.update(r)
+        np.copyto(V["q"], r["q"])
+        np.copyto(V["u_nom"], r["u_nom"])
+        kn.pre_kernel(fs.P, X, fs.Cst, fs.offs, obs._buf, hist, 0, fs.mtab, r["k"])
+        np.copyto(V["u"], r["u"])
+        st["A"], st["b"] = V["A"].copy(), V["b"].copy()
+
+    def observer_measured() -> None:
+        kn.obs_step(obs._F, scratch, X, fs.offs, fs.P, hist, 0, 0)
+
+    def observer_estimate() -> None:
+        kn.obs_step(obs._F, scratch, X, fs.offs, fs.P, hist, 0, 2)
+
+    def bound() -> None:
+        kn.margin_at(fs.mtab, st["k"], mv)
+
+    def model() -> None:
+        kn.chain_terms(fs.P, obs._buf[:n], V["a"], V["M"], V["L"], V["Minv"], V["JMinv"], V["G"], V["p"], V["J"],
+                       V["Jdv"], V["W"])
+
+    def rows() -> None:
+        m = V["mvals"]
+        kn.rows_kernel(V["p"], V["J"], V["JMinv"], V["Jdv"], V["Minv"], V["a"], V["drift"], V["cen"],
+                       V["rad"], m[0], m[1], m[2], C["scal"][0], C["scal"][1], C["rob_w"], zero, V["A"], V["b"],
+                       V["h"], V["hd"], V["psi1"], V["l2"], V["e"], V["reff"], qlim, obs._buf[n:2 * n])
+
+    def pre() -> None:
+        kn.pre_kernel(fs.P, X, fs.Cst, fs.offs, obs._buf, hist, 0, fs.mtab, st["k"])
+
+    def qp() -> None:
+        s = kn.qp_step(X, fs.Cst, fs.offs, n)
+        if s == 9:
+            fs.qp.solve(V["u_nom"], fs.A, fs.b, brake=V["brake"])
+
+    return {
+        "order": ["observer_measured", "observer_estimate", "bound", "model", "rows", "pre", "qp"],
+        "labels": {
+            "observer_measured": "observer update, M⁻¹u at measured q (2nd mass matrix)",
+            "observer_estimate": "observer update, M⁻¹u from the factor at ẑ1",
+            "bound": "bound (margin look-up)",
+            "model": "robot model terms (M, chol, M⁻¹, JM⁻¹, G, p, J, J̇v)",
+            "rows": "barrier + joint-limit rows",
+            "pre": "fused call: innovation + margin + model + rows + brake",
+            "qp": "QP solve",
+        },
+        "load": load, "observer_measured": observer_measured, "observer_estimate": observer_estimate,
+        "bound": bound, "model": model, "rows": rows, "pre": pre, "qp": qp,
+    }

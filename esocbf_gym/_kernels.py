@@ -110,7 +110,8 @@ class SerialChain:
 
 
 def work_size(n: int) -> int:
-    return 40 * n + 16
+    # R, org, zax, com (18n) | M, L of chain_minv_u (2n²) | scratch (7n + 36, see _scratch)
+    return 25 * n + 2 * n * n + 64
 
 
 class ChainOut:
@@ -145,11 +146,15 @@ def _unpack(P):
 
 
 @nb.njit(**_JIT)
-def _fk(n, rot, trans, axes, lever, q, R, org, zax, com):
+def _fk(n, rot, trans, axes, lever, q, R, org, zax, com, S):
     """World rotations R (n,3,3), joint origins org (n,3), world axes zax (n,3), COMs com (n,3)."""
-    Rp = np.eye(3)
-    pp = np.zeros(3)
-    T = np.empty((3, 3))
+    Rp = S[:9].reshape((3, 3))
+    pp = S[9:12]
+    T = S[12:21].reshape((3, 3))
+    for a in range(3):
+        pp[a] = 0.0
+        for b in range(3):
+            Rp[a, b] = 1.0 if a == b else 0.0
     for i in range(n):
         # T = Rp @ rot_i (the joint frame before its own rotation); origin = pp + Rp @ trans_i
         for a in range(3):
@@ -191,14 +196,14 @@ def _fk(n, rot, trans, axes, lever, q, R, org, zax, com):
 
 
 @nb.njit(**_JIT)
-def _mass(n, mass, inertia, arm, R, org, zax, com, M):
+def _mass(n, mass, inertia, arm, R, org, zax, com, M, S):
     """M = Σ_b m_b Jv_bᵀ Jv_b + Jw_bᵀ I_b,world Jw_b + diag(armature)."""
     for i in range(n):
         for j in range(n):
             M[i, j] = 0.0
-    Jv = np.empty((n, 3))
-    Iw = np.empty((3, 3))
-    Iz = np.empty((n, 3))
+    Iw = S[:9].reshape((3, 3))
+    Jv = S[9:9 + 3 * n].reshape((n, 3))
+    Iz = S[9 + 3 * n:9 + 6 * n].reshape((n, 3))
     for b in range(n):
         mb = mass[b]
         # world inertia about the COM: R I Rᵀ
@@ -278,17 +283,23 @@ def _work_views(W, n):
 
 
 @nb.njit(**_JIT)
+def _scratch(W, n):
+    return W[18 * n + 2 * n * n:]
+
+
+@nb.njit(**_JIT)
 def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W):
     """Every model term at (q, v); returns False if M(q) is not positive definite."""
     n, fj, rot, trans, axes, mass, lever, inertia, arm, g, ftr = _unpack(P)
     R, org, zax, com = _work_views(W, n)
-    _fk(n, rot, trans, axes, lever, q, R, org, zax, com)
-    _mass(n, mass, inertia, arm, R, org, zax, com, M)
+    S = _scratch(W, n)
+    _fk(n, rot, trans, axes, lever, q, R, org, zax, com, S)
+    _mass(n, mass, inertia, arm, R, org, zax, com, M, S)
     ok = _chol(M, L)
     if not ok:
         return False
     # M⁻¹ column by column
-    col = np.empty(n)
+    col = S[:n]
     for j in range(n):
         for i in range(n):
             col[i] = 0.0
@@ -313,7 +324,10 @@ def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W):
     f = fj - 1
     for a in range(3):
         p[a] = org[f, a] + R[f, a, 0] * ftr[0] + R[f, a, 1] * ftr[1] + R[f, a, 2] * ftr[2]
-    pd = np.zeros(3)
+    pd = S[n:n + 3]
+    pd[0] = 0.0
+    pd[1] = 0.0
+    pd[2] = 0.0
     for i in range(n):
         if i <= f:
             rx = p[0] - org[i, 0]
@@ -330,7 +344,10 @@ def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W):
         for a in range(3):
             pd[a] += J[a, i] * v[i]
     # J̇v = Σ_i v_i [(ω_{i−1} × z_i) × (p − o_i) + z_i × (ṗ − ȯ_i)]
-    w = np.zeros(3)  # angular velocity of the body before joint i
+    w = S[n + 3:n + 6]  # angular velocity of the body before joint i
+    w[0] = 0.0
+    w[1] = 0.0
+    w[2] = 0.0
     Jdv[0] = 0.0
     Jdv[1] = 0.0
     Jdv[2] = 0.0
@@ -381,8 +398,9 @@ def chain_minv_u(P, q, u, out, W):
     R, org, zax, com = _work_views(W, n)
     M = W[18 * n:18 * n + n * n].reshape((n, n))
     L = W[18 * n + n * n:18 * n + 2 * n * n].reshape((n, n))
-    _fk(n, rot, trans, axes, lever, q, R, org, zax, com)
-    _mass(n, mass, inertia, arm, R, org, zax, com, M)
+    S = _scratch(W, n)
+    _fk(n, rot, trans, axes, lever, q, R, org, zax, com, S)
+    _mass(n, mass, inertia, arm, R, org, zax, com, M, S)
     if not _chol(M, L):
         return False
     for i in range(n):
@@ -923,7 +941,8 @@ def observer_kernel(F, buf, nxt, meas, u, minv_u, mode, P, W, hist, ptr, Lf):
 # ============================================================================================
 ARENA_FIELDS = ("M", "L", "Minv", "JMinv", "G", "p", "J", "Jdv", "a", "drift", "A", "b", "h", "hd", "psi1",
                 "l2", "e", "reff", "q", "u_nom", "u", "resid", "brake", "mvals", "W", "C", "d", "qpw", "minv",
-                "meas", "uc")
+                "meas", "uc", "cen", "rad", "nxt", "qlim3")
+NA = len(ARENA_FIELDS) + 1  # number of arena offsets (compile-time constant in the kernels)
 CONST_FIELDS = ("ca", "cd", "rob_w", "lb", "ub", "span", "qlim", "scal")
 
 
@@ -932,8 +951,9 @@ def arena_shapes(n: int, K: int, R: int) -> dict[str, tuple[int, ...]]:
         "M": (n, n), "L": (n, n), "Minv": (n, n), "JMinv": (3, n), "G": (n,), "p": (3,), "J": (3, n),
         "Jdv": (3,), "a": (n,), "drift": (n,), "A": (R, n), "b": (R,), "h": (K,), "hd": (K,), "psi1": (K,),
         "l2": (K,), "e": (K, 3), "reff": (K,), "q": (n,), "u_nom": (n,), "u": (n,), "resid": (R,),
-        "brake": (n,), "mvals": (3,), "W": (work_size(n) + 2 * n * n,), "C": (R + 2 * n, n), "d": (R + 2 * n,),
-        "qpw": (3 * R + 8 * n,), "minv": (n,), "meas": (n,), "uc": (n,),
+        "brake": (n,), "mvals": (4,), "W": (work_size(n),), "C": (R + 2 * n, n), "d": (R + 2 * n,),
+        "qpw": (3 * R + 8 * n,), "minv": (n,), "meas": (n,), "uc": (n,), "cen": (K, 3), "rad": (K,),
+        "nxt": (3 * n,), "qlim3": (3, n),
     }
 
 
@@ -965,12 +985,18 @@ def _v2(X, off, i, r, c):
 
 
 @nb.njit(**_JIT)
-def pre_kernel(P, X, off, Cst, coff, zbuf, hist, ptr, mtab, k, centers, radii):
+def pre_kernel(P, X, Cst, offs, zbuf, hist, ptr, mtab, k):
     """Model terms at (ẑ1, a), margin at step k, rows; returns a bit mask:
     1 = every barrier row meets Theorem 1's premise (ĥ > 0, ψ1 ≥ 0), 2 = clip(u_nom) meets the
-    barrier rows, 4 = M(ẑ1) is not positive definite (nothing else is valid then)."""
+    barrier rows, 4 = M(ẑ1) is not positive definite (nothing else is valid then).
+    offs: the arena offsets (len(ARENA_FIELDS) + 1 entries) then the constants' offsets."""
     n = int(P[0])
-    K = centers.shape[0]
+    na = NA
+    off = offs[:na]
+    coff = offs[na:]
+    K = (off[32] - off[31]) // 3
+    centers = _v2(X, off, 31, K, 3)
+    radii = _v1(X, off, 32)
     R = (off[11] - off[10]) // n
     M = _v2(X, off, 0, n, n)
     L = _v2(X, off, 1, n, n)
@@ -1025,7 +1051,7 @@ def pre_kernel(P, X, off, Cst, coff, zbuf, hist, ptr, mtab, k, centers, radii):
     vb = mrow[3:3 + n]
     if not chain_terms(P, z1, a, M, L, Minv, JMinv, G, p, J, Jdv, W):
         return 4
-    qlim = np.empty((3, n))
+    qlim = _v2(X, off, 34, 3, n)
     if sc[7] > 0.0:
         for i in range(n):
             qlim[0, i] = qlim2[0, i]
@@ -1057,7 +1083,9 @@ def pre_kernel(P, X, off, Cst, coff, zbuf, hist, ptr, mtab, k, centers, radii):
 
 
 @nb.njit(**_JIT)
-def qp_step(X, off, Cst, coff, n):
+def qp_step(X, Cst, offs, n):
+    off = offs[:NA]
+    coff = offs[NA:]
     R = (off[11] - off[10]) // n
     A = _v2(X, off, 10, R, n)
     sc = _v1(Cst, coff, 7)
@@ -1067,14 +1095,39 @@ def qp_step(X, off, Cst, coff, n):
 
 
 @nb.njit(**_JIT)
-def obs_step(F, zbuf, nxt, X, off, P, hist, ptr, mode):
+def obs_step(F, zbuf, X, offs, P, hist, ptr, mode):
     """Observer period with the arena's q (measurement) and u (applied torque); mode as in
     observer_kernel (0: M at the measurement, 2: the factor at ẑ1 computed by pre_kernel).
-    The measurement actually used (q or z_p) is left in the arena's "meas"."""
+    The measurement actually used (q or z_p) is left in the arena's "meas", and
+    max_i |u_i − u_nom,i| in mvals[3]."""
     n = int(P[0])
+    off = offs[:NA]
+    nxt = _v1(X, off, 33)
+    un = _v1(X, off, 19)
+    uu = _v1(X, off, 20)
+    dm = 0.0
+    for i in range(n):
+        dd = abs(uu[i] - un[i])
+        if dd > dm:
+            dm = dd
+    _v1(X, off, 23)[3] = dm
     meas = _v1(X, off, 29)
     q = _v1(X, off, 18)
     for i in range(n):
         meas[i] = q[i]
     return observer_kernel(F, zbuf, nxt, meas, _v1(X, off, 20), _v1(X, off, 28), mode, P, _v1(X, off, 24),
                            hist, ptr, _v2(X, off, 1, n, n))
+
+
+@nb.njit(**_JIT)
+def margin_at(mtab, k, out):
+    """m, ṁ, m̈ at step k (past the end: the last m, zero derivatives), as pre_kernel reads them."""
+    T = mtab.shape[0]
+    if k >= T - 1:
+        out[0] = mtab[T - 1, 0]
+        out[1] = 0.0
+        out[2] = 0.0
+    else:
+        out[0] = mtab[k, 0]
+        out[1] = mtab[k, 1]
+        out[2] = mtab[k, 2]

@@ -165,7 +165,7 @@ def _live(env: Any, shim: Any, plain: Any, episodes: int, quick: bool, record: b
     clock = time.perf_counter_ns
     out: dict[str, list] = {k: [] for k in ("mj", "outer", "inner", "plain", "status", "phase", "t")}
     rec: list[dict[str, Any]] = []
-    max_steps = 1500 if quick else None
+    max_steps = None
     for ep in range(episodes):
         pid.reset()
         pid_plain.reset()
@@ -300,7 +300,7 @@ def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), ba
         res["meta"].setdefault("kernels", getattr(env, "kernels", False))
         res["meta"].setdefault("config", env.config.to_dict())
         _live(env, shim, plain, 1, True, False)  # warm-up (JIT, caches)
-        live, rec = _live(env, shim, plain, max(1, episodes), quick, True)
+        live, rec = _live(env, shim, plain, 1 if quick else max(1, episodes), quick, True)
         mj = np.asarray(live["mj"])
         ref = float(np.median(mj))
         filt = np.asarray(live["outer"]) - np.asarray(live["inner"])

@@ -565,6 +565,10 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         does exactly what ``step`` does for it. Parts overwrite the filter's buffers: use it on
         a filter whose episode is over.
         """
+        if self._fast is not None:
+            from esocbf_gym._fastpath import bench_parts
+
+            return bench_parts(self._fast, self)
         st: dict[str, Any] = {}
         o = self.observer
 
