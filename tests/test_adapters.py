@@ -90,6 +90,11 @@ def test_reacher_adapter_kwargs_and_torque_map(gm):
     np.testing.assert_allclose(data.ctrl, tau / 200.0)
     np.testing.assert_allclose(data.qfrc_actuator[:2], tau, atol=1e-9)
     assert e.action_space.contains(tau) and not e.action_space.contains(np.array([201.0, 0.0]))
+    # a radius buffer enlarges what the filter avoids, not what the monitor counts
+    kb = gm.gymnasium_mujoco_adapter(env, obstacle=REACHER_OB, radius_buffer=0.002)
+    assert kb["obstacles"][0][1] == pytest.approx(0.032) and kb["env"].radii[0] == pytest.approx(0.03)
+    with pytest.raises(ValueError, match="radius_buffer"):
+        gm.gymnasium_mujoco_adapter(env, obstacle=REACHER_OB, radius_buffer=-1.0)
 
 
 def test_reacher_check_env_and_env_units(gm):

@@ -44,6 +44,7 @@ __all__ = [
     "TruePoint",
     "sim_data",
     "as_obstacle_list",
+    "buffered",
     "gymnasium_mujoco_adapter",
     "make_gymnasium_mujoco_filtered",
     "make_robosuite_env",
@@ -161,6 +162,17 @@ class JointTorqueAction(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
 
 
 # --------------------------------------------------------------------------------- evaluation
+def buffered(obstacles: list[tuple[np.ndarray, float]] | None, radius_buffer: float) -> list[tuple[np.ndarray, float]] | None:
+    """The obstacles the filter is given: every radius plus ``radius_buffer`` (m, >= 0). The
+    `ObstacleMonitor` keeps the true radii, so violations are still counted against them."""
+    rb = float(radius_buffer)
+    if not (rb >= 0.0 and np.isfinite(rb)):
+        raise ValueError(f"radius_buffer must be a finite number >= 0 (m), got {radius_buffer!r}")
+    if obstacles is None:
+        return None
+    return [(c.copy(), r + rb) for c, r in obstacles]
+
+
 def as_obstacle_list(obstacle: Any = None, obstacles: Any = None) -> list[tuple[np.ndarray, float]] | None:
     """Normalise ``obstacle=(c, r)`` / ``obstacles=[(c, r), ...]`` into [(c (3,), r)], or None."""
     if obstacle is not None and obstacles is not None:

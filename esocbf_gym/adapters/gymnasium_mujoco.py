@@ -42,6 +42,7 @@ from esocbf_gym.adapters import (
     ObstacleMonitor,
     TruePoint,
     as_obstacle_list,
+    buffered,
 )
 from esocbf_gym.mujoco_model import MuJoCoRobotModel, joint_actuation
 
@@ -70,6 +71,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "ee_offset": None,
         "q_from_obs": lambda: AnglesFromCosSin(slice(0, 2), slice(2, 4)),
         "filter": {"omega": 15.0, "delta": 10.0, "k1": 10.0, "k2": 5.0, "start": "hold", "max_hold_time": 0.4},
+        "radius_buffer": 0.002,
     },
     "PusherEnv": {
         "joints": PUSHER_JOINTS,
@@ -77,6 +79,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "ee_offset": "com",
         "q_from_obs": lambda: ObsSlice(0, 7),
         "filter": {"omega": 8.0, "delta": 5.0, "k1": 2.0, "k2": 2.0, "start": "hold", "max_hold_time": 1.0},
+        "radius_buffer": 0.0,
     },
 }
 
@@ -102,6 +105,7 @@ def gymnasium_mujoco_adapter(
     q_from_obs: Callable[[Any], np.ndarray] | None = None,
     torque_limits: Sequence[float] | np.ndarray | None = None,
     accel_limits: Sequence[float] | np.ndarray | None = None,
+    radius_buffer: float = 0.0,
     monitor: bool = True,
 ) -> dict[str, Any]:
     """Keyword arguments for `ESOCBFSafetyFilter` on a Gymnasium MuJoCo env.
@@ -113,7 +117,10 @@ def gymnasium_mujoco_adapter(
 
     Reacher and Pusher need only the obstacle; for other envs give ``joints``, the point
     (``ee_body`` [+ ``ee_offset``] or ``ee_site``) and ``q_from_obs``. Without obstacles the filter
-    itself raises ``ValueError("obstacles is required ...")``.
+    itself raises ``ValueError("obstacles is required ...")``. ``radius_buffer`` (m) is added to
+    the radii the filter sees (not to those the monitor counts violations against): the paper's
+    margin decays to 0, so a nominal that presses the arm against the sphere meets it with the
+    estimate's steady-state error only; a millimetre covers that (README_section.md).
     """
     base = env.unwrapped
     mj_model = getattr(base, "model", None)
@@ -162,7 +169,7 @@ def gymnasium_mujoco_adapter(
         "q_from_obs": q_from_obs,
     }
     if obs_list is not None:
-        kw["obstacles"] = obs_list
+        kw["obstacles"] = buffered(obs_list, radius_buffer)
     if accel_limits is not None:
         kw["accel_limits"] = np.asarray(accel_limits, dtype=np.float64)
     return kw
@@ -213,7 +220,8 @@ def make_gymnasium_mujoco_filtered(
 
     ``action_units="torque"`` (default): the filtered env's action is joint torque (N·m);
     ``"env"``: the env's original action units (ctrl), scaled to torque before the filter.
-    ``config=None`` uses `recommended_config` (the family's preset), not FilterConfig's defaults.
+    ``config=None`` uses `recommended_config` (the family's preset), not FilterConfig's defaults;
+    without ``radius_buffer`` in `adapter_kwargs` the preset's is used (Reacher 2 mm).
     """
     from esocbf_gym.adapters import AdaptedSafetyFilter
 
@@ -222,6 +230,7 @@ def make_gymnasium_mujoco_filtered(
     if isinstance(env, str):
         env = gym.make(env, **(make_kwargs or {}))
     raw_space = env.action_space
+    adapter_kwargs.setdefault("radius_buffer", PRESETS.get(type(env.unwrapped).__name__, {}).get("radius_buffer", 0.0))
     kw = gymnasium_mujoco_adapter(env, obstacle=obstacle, obstacles=obstacles, **adapter_kwargs)
     if config is None:
         config = recommended_config(env)

@@ -68,6 +68,7 @@ from esocbf_gym.adapters import (
     ObstacleMonitor,
     TruePoint,
     as_obstacle_list,
+    buffered,
 )
 from esocbf_gym.mujoco_model import MuJoCoRobotModel, joint_actuation
 
@@ -371,6 +372,7 @@ def robosuite_adapter(
     torque_limits: Sequence[float] | np.ndarray | None = None,
     accel_limits: Sequence[float] | np.ndarray | None = None,
     compensation_headroom: Any = None,
+    radius_buffer: float = 0.0,
     monitor: bool = True,
 ) -> dict[str, Any]:
     """Keyword arguments for `ESOCBFSafetyFilter` on a robosuite env (a `GymWrapper` built with
@@ -379,6 +381,8 @@ def robosuite_adapter(
     Returns ``{"env", "robot_model", "torque_limits", "dt", "q_from_obs"}`` (+ ``"obstacles"``,
     ``"accel_limits"`` when given); ``kw["env"]`` is a `RobosuiteTorqueEnv` (inside an
     `ObstacleMonitor` with obstacles). Use as ``ESOCBFSafetyFilter(**kw, config=cfg)``.
+    ``radius_buffer`` (m) enlarges the radii the filter sees, not those violations are counted
+    against (see `esocbf_gym.adapters.buffered`).
     """
     if isinstance(env, RobosuiteTorqueEnv):
         raise ValueError("pass the GymWrapper, not a RobosuiteTorqueEnv (it is built here)")
@@ -411,7 +415,7 @@ def robosuite_adapter(
         "q_from_obs": q_from_obs,
     }
     if obs_list is not None:
-        kw["obstacles"] = obs_list
+        kw["obstacles"] = buffered(obs_list, radius_buffer)
     if accel_limits is not None:
         kw["accel_limits"] = np.asarray(accel_limits, dtype=np.float64)
     return kw
