@@ -29,7 +29,7 @@ What these envs do *not* match (see docs/results/wrap/README_section.md)
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence  # noqa: F401
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
