@@ -76,7 +76,7 @@ class SerialChain:
             else:
                 raise ValueError(f"SerialChain: joint {i} is {short}, only revolute joints are supported")
         frame = m.frames[ee_frame_id]
-        fj = int(getattr(frame, "parentJoint", getattr(frame, "parent", 0)))
+        fj = int(frame.parentJoint if hasattr(frame, "parentJoint") else frame.parent)
         self.n = n
         self.frame_joint = fj  # 1-based Pinocchio joint index
         rot = np.array([np.asarray(m.jointPlacements[i].rotation) for i in range(1, m.njoints)])
@@ -1131,3 +1131,65 @@ def margin_at(mtab, k, out):
         out[0] = mtab[k, 0]
         out[1] = mtab[k, 1]
         out[2] = mtab[k, 2]
+
+
+# ============================================================================================
+# batched entry points (esocbf_gym.batched): one call for N environments
+# ============================================================================================
+@nb.njit(**_JIT)
+def batch_pre_qp(P, X, Cst, offs, Z, H, ptr, tabs, tab_idx, k, k_peak, phase, expired, dt, max_hold_time,
+                 start_hold, mask, flags, status):
+    """For every environment i with mask[i]: pre_kernel, the start-phase logic of the filter, then
+    (active phase) qp_step or (start phase, start="pass") the clipped nominal. status[i]: QP_*
+    codes, 10 = pass, 11 = hold needed (caller), 12 = M not positive definite, 9 = QP deferred."""
+    N = X.shape[0]
+    n = int(P[0])
+    off = offs[:NA]
+    coff = offs[NA:]
+    sc = _v1(Cst, coff, 7)
+    lb = _v1(Cst, coff, 3)
+    ub = _v1(Cst, coff, 4)
+    for i in range(N):
+        if not mask[i]:
+            continue
+        Xi = X[i]
+        f = pre_kernel(P, Xi, Cst, offs, Z[i], H[i], ptr[i], tabs[tab_idx[i]], k[i])
+        flags[i] = f
+        if f & 4:
+            status[i] = 12
+            continue
+        if phase[i] == 0:
+            if k[i] >= k_peak[i] and (f & 3) == 3:
+                phase[i] = 1
+            elif k[i] * dt >= max_hold_time:
+                phase[i] = 1
+                expired[i] = 1
+        if phase[i] == 0:
+            if start_hold:
+                status[i] = 11
+                continue
+            un = _v1(Xi, off, 19)
+            u = _v1(Xi, off, 20)
+            for c in range(n):
+                x = un[c]
+                x = lb[c] if x < lb[c] else (ub[c] if x > ub[c] else x)
+                u[c] = x
+            status[i] = 10
+        else:
+            status[i] = qp_step(Xi, Cst, offs, n)
+
+
+@nb.njit(**_JIT)
+def batch_obs(F, Z, X, offs, P, H, ptr, mode, mask):
+    """obs_step for every environment with mask[i]; ptr updated in place; returns the number of
+    failures (M(q) not positive definite)."""
+    bad = 0
+    for i in range(X.shape[0]):
+        if not mask[i]:
+            continue
+        p = obs_step(F, Z[i], X[i], offs, P, H[i], ptr[i], mode)
+        if p < 0:
+            bad += 1
+        else:
+            ptr[i] = p
+    return bad

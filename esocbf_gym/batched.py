@@ -1,0 +1,314 @@
+"""`BatchedSafetyFilter`: the ESO-CBF filter for N environments in one process.
+
+Every environment has its own observer state, margin-table position, start phase and obstacles;
+the arithmetic is that of `ESOCBFSafetyFilter`'s compiled path (`esocbf_gym._kernels`), looped
+over environments inside two compiled calls per step (model + rows + QP for all N, then the
+observer period for all N), so the Python overhead is paid once per batch instead of once per
+environment. QPs the compiled solver cannot certify go, per environment, to the template
+filter's `SafetyQP` (PIQP, relaxation, brake), exactly like the single filter.
+
+It is configured from a *template* `ESOCBFSafetyFilter` (any one of the environments wrapped
+with the wanted config): model, torque box, limits, gains and margin tables are taken from it.
+`esocbf_gym.vector.ESOCBFVectorFilter` uses it for Gymnasium vector environments.
+
+Arrays: q, u_nom, u are (N, n) in rad / N·m; statuses are strings as in `info["safety_filter"]`.
+
+>>> import gymnasium as gym, numpy as np, esocbf_gym
+>>> from esocbf_gym.batched import BatchedSafetyFilter
+>>> tmpl = esocbf_gym.ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"))
+>>> bf = BatchedSafetyFilter(tmpl, 4)
+>>> q0 = np.tile(tmpl.unwrapped.q0, (4, 1))
+>>> for i in range(4): bf.reset_env(i, q0[i])
+>>> u = bf.filter(np.zeros((4, 7)))          # (4, 7) safe torques for the current q
+>>> bf.advance(q0)                          # observer period with the applied u, then new q
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+__all__ = ["BatchedSafetyFilter", "bench_batched"]
+
+_NAMES = {0: "unconstrained", 1: "fast_path", 2: "optimal", 10: "pass", 11: "hold"}
+
+
+class BatchedSafetyFilter:
+    """ESO-CBF safety filter for ``n_envs`` environments (see module doc).
+
+    Parameters
+    ----------
+    template : ESOCBFSafetyFilter whose compiled path is available (``template.kernels``).
+    n_envs : number of environments N.
+    """
+
+    def __init__(self, template: Any, n_envs: int) -> None:
+        if not getattr(template, "kernels", False):
+            raise ValueError("BatchedSafetyFilter needs the compiled path: "
+                             f"{getattr(template, 'kernels_unavailable', 'not an ESOCBFSafetyFilter')}")
+        if int(n_envs) != n_envs or n_envs < 1:
+            raise ValueError(f"n_envs must be a positive integer, got {n_envs!r}")
+        fs = template._fast
+        self.template = template
+        self.kn = fs.kn
+        self.N = N = int(n_envs)
+        self.n = n = fs.n
+        self.K = fs.K
+        self.P, self.Cst, self.offs = fs.P, fs.Cst, fs.offs
+        self.X = np.zeros((N, fs.X.size))
+        self.V = [self.kn.views(self.X[i], self.kn.arena_shapes(n, fs.K, fs.R), self.kn.ARENA_FIELDS, fs.off)
+                  for i in range(N)]
+        obs = template.observer
+        self.F = obs._F
+        self.Z = np.zeros((N, obs._buf.size))
+        L = getattr(obs, "delay_steps", 0)
+        self.H = np.zeros((N, L, n))
+        self.ptr = np.zeros(N, dtype=np.int64)
+        self.k = np.zeros(N, dtype=np.int64)
+        self.k_peak = np.zeros(N, dtype=np.int64)
+        self.phase = np.zeros(N, dtype=np.int64)
+        self.expired = np.zeros(N, dtype=np.int64)
+        self.flags = np.zeros(N, dtype=np.int64)
+        self.status = np.zeros(N, dtype=np.int64)
+        self.tab_idx = np.zeros(N, dtype=np.int64)
+        self._tables: list[Any] = []
+        self._tabs = np.zeros((0, 1, 3 + n))
+        self.mode = fs.mode
+        cfg = template.config
+        self.start_hold = cfg.start == "hold"
+        self.start_relaxed = cfg.start == "relaxed"
+        self.dt = float(template.dt)
+        self.max_hold_time = float(cfg.max_hold_time)
+        # (N, n) views of the per-environment arenas
+        self.q = self._stack("q")
+        self.u_nom = self._stack("u_nom")
+        self.u = self._stack("u")
+        self.solve_time_s = 0.0
+        self._ready = np.zeros(N, dtype=bool)
+        self._mask = np.ones(N, dtype=bool)
+        self.q_hold = np.zeros((N, n))
+        self.statuses = np.full(N, "reset", dtype=object)
+
+    def _stack(self, name: str) -> np.ndarray:
+        """(N, …) strided view of one arena field over all environments."""
+        v0 = self.V[0][name]
+        start = v0.__array_interface__["data"][0] - self.X.__array_interface__["data"][0]
+        return np.lib.stride_tricks.as_strided(
+            self.X.reshape(-1)[start // 8:], shape=(self.N,) + v0.shape,
+            strides=(self.X.strides[0],) + v0.strides, writeable=True)
+
+    # ------------------------------------------------------------------ episodes
+    def reset_env(self, i: int, q0: np.ndarray, obstacles: Any = None) -> None:
+        """Start a new episode of environment i at the measurement q0 (rad); obstacles as for
+        `ESOCBFSafetyFilter` ([(centre, radius)] or Obstacle objects; default: unchanged, or the
+        template's at the first reset). The count must stay the template's."""
+        t = self.template
+        q0 = np.asarray(q0, dtype=float).reshape(-1)
+        if q0.shape != (self.n,) or not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0 of environment {i} must be {self.n} finite joint positions, got {q0!r}")
+        obs = t.observer
+        if t.config.z3_init == "gravity":
+            obs.reset(q0, z3_init="gravity")
+        else:
+            obs.reset(q0)
+        np.copyto(self.Z[i], obs._buf)
+        if self.H.shape[1]:
+            self.H[i] = q0
+        self.ptr[i] = 0
+        table = t._margin_table(obs.z_hat[2])
+        self.tab_idx[i] = self._table_index(table)
+        self.k_peak[i] = table.last_growth()
+        self.k[i] = 0
+        self.phase[i] = 1 if self.start_relaxed else 0
+        self.expired[i] = 0
+        V = self.V[i]
+        if obstacles is not None:
+            from esocbf_gym.wrapper import _as_obstacles
+
+            c, r = _as_obstacles(obstacles)
+            if c.shape[0] != self.K:
+                raise ValueError(f"environment {i}: the number of obstacles changed from {self.K} to {c.shape[0]}")
+            np.copyto(V["cen"], c)
+            np.copyto(V["rad"], r)
+        elif not self._ready[i]:
+            np.copyto(V["cen"], t.centers)
+            np.copyto(V["rad"], t.radii)
+        self._ready[i] = True
+        np.copyto(V["q"], q0)
+        self.q_hold[i] = q0
+        self.statuses[i] = "reset"
+
+    def _table_index(self, table: Any) -> int:
+        for j, tb in enumerate(self._tables):
+            if tb is table:
+                return j
+        T = table.m.shape[0]
+        tab = np.zeros((T, 3 + self.n))
+        tab[:, 0], tab[:, 1], tab[:, 2] = table.m, table.m_dot, table.m_ddot
+        tab[:, 3:] = table.vel_bound
+        if self._tabs.shape[0] and self._tabs.shape[1] != T:
+            raise ValueError("margin tables of different lengths")
+        self._tables.append(table)
+        self._tabs = np.concatenate((self._tabs.reshape(-1, T, 3 + self.n), tab[None]), axis=0) \
+            if self._tabs.shape[0] else tab[None].copy()
+        return len(self._tables) - 1
+
+    # ------------------------------------------------------------------ the step
+    def filter(self, u_nom: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Safe torques (N, n) for the nominal torques (N, n) at the current measurements.
+
+        ``mask`` (N,) bool: environments to filter (others are left untouched, e.g. those a
+        vector env is about to reset). Returns the arena's (N, n) view: copy it to keep it.
+        """
+        u_nom = np.asarray(u_nom, dtype=float)
+        if u_nom.shape != (self.N, self.n):
+            raise ValueError(f"u_nom must have shape ({self.N}, {self.n}), got {u_nom.shape}")
+        if not np.isfinite(u_nom).all():
+            bad = np.flatnonzero(~np.isfinite(u_nom).all(axis=1)).tolist()
+            raise ValueError(f"u_nom of environments {bad} is not finite")
+        if not self._ready.all():
+            raise RuntimeError(f"reset_env() first for environments {np.flatnonzero(~self._ready).tolist()}")
+        mask = np.ones(self.N, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        self._mask = mask
+        self.u_nom[:] = u_nom
+        t0 = time.perf_counter()
+        self.kn.batch_pre_qp(self.P, self.X, self.Cst, self.offs, self.Z, self.H, self.ptr, self._tabs, self.tab_idx,
+                             self.k, self.k_peak, self.phase, self.expired, self.dt, self.max_hold_time,
+                             self.start_hold, mask, self.flags, self.status)
+        st = self.status
+        for i in np.flatnonzero(mask & ((st == 9) | (st == 11) | (st == 12))).tolist():
+            self._python_path(i)
+        self.solve_time_s = (time.perf_counter() - t0) / max(1, int(mask.sum()))
+        names = self.statuses
+        for i in np.flatnonzero(mask).tolist():
+            s = int(st[i])
+            if s in _NAMES:
+                names[i] = _NAMES[s]
+        return self.u
+
+    def _python_path(self, i: int) -> None:
+        t, V, s = self.template, self.V[i], int(self.status[i])
+        if s == 12:
+            raise np.linalg.LinAlgError(f"environment {i}: M(ẑ1) is not positive definite")
+        if s == 11:
+            terms = t._fast.terms.__class__(M=V["M"], M_chol=(V["L"], True), Minv=V["Minv"], JMinv=V["JMinv"],
+                                            G=V["G"], p=V["p"], J=V["J"], Jdot_v=V["Jdv"])
+            t._q_hold = self.q_hold[i]
+            np.copyto(V["u"], t._hold(terms, V["q"], self.Z[i, self.n:2 * self.n]))
+            self.statuses[i] = "hold"
+            return
+        res = t.qp.solve(V["u_nom"], V["A"], V["b"], brake=V["brake"])
+        np.copyto(V["u"], res.u)
+        self.statuses[i] = res.status
+
+    def advance(self, q_next: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Observer period with the torques returned by the last :meth:`filter` (they must be the
+        ones applied), then the new measurements q_next (N, n) (rad)."""
+        mask = self._mask if mask is None else np.asarray(mask, dtype=bool)
+        bad = self.kn.batch_obs(self.F, self.Z, self.X, self.offs, self.P, self.H, self.ptr, self.mode, mask)
+        if bad:
+            raise np.linalg.LinAlgError("M(q) is not positive definite at a measurement")
+        self.k[mask] += 1
+        q_next = np.asarray(q_next, dtype=float)
+        if not np.isfinite(q_next[mask]).all():
+            raise ValueError("observation: joint positions are not finite")
+        self.q[mask] = q_next[mask]
+
+    # ------------------------------------------------------------------ diagnostics
+    def z_hat(self) -> np.ndarray:
+        """(N, 3, n) observer states (a copy)."""
+        return self.Z[:, :3 * self.n].reshape(self.N, 3, self.n).copy()
+
+    def info(self) -> dict[str, Any]:
+        """`info["safety_filter"]` of the last step as arrays over environments."""
+        h = self._stack("h").copy()
+        psi = self._stack("psi1").copy()
+        mv = self._stack("mvals")
+        d = np.abs(self.u - self.u_nom).max(axis=1)
+        return {
+            "u_nom": self.u_nom.copy(), "u_safe": self.u.copy(), "intervened": d > 1e-9, "h_hat": h, "psi1": psi,
+            "gamma": mv[:, 0].copy(), "qp_status": self.statuses.copy(),
+            "solve_time_s": np.full(self.N, self.solve_time_s if self.template.config.report_timing else 0.0),
+            "z_hat": self.z_hat(), "phase": np.where(self.phase == 1, "active", "start").astype(object),
+            "hold_expired": self.expired.astype(bool), "t": self.k * self.dt,
+        }
+
+
+# ============================================================================================
+# benchmark (esocbf_gym.bench)
+# ============================================================================================
+def bench_batched(n_envs: int, steps: int, *, solver: str = "piqp", backend: str = "auto", mujoco: Any = None,
+                  np: Any = np) -> dict[str, Any] | None:
+    """Per-environment cost of the batched filter for n_envs PandaObstacle-v0 environments
+    driven by their PIDs (the paper scenario, shifted in time per environment so that QP-active
+    and inactive steps mix), interleaved with one mj_step per batch step."""
+    import gymnasium as gym
+
+    import esocbf_gym  # noqa: F401
+    from esocbf_gym import ESOCBFSafetyFilter, FilterConfig
+    from esocbf_gym.agents import PIDController
+    from esocbf_gym.bench import _stats
+
+    if backend == "python":
+        return None
+    tmpl = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), FilterConfig(solver=solver))
+    if not tmpl.kernels:
+        return None
+    import mujoco as mj
+
+    envs = [gym.make("esocbf_gym/PandaObstacle-v0").unwrapped for _ in range(n_envs)]
+    pids = [PIDController.from_env(e) for e in envs]
+    bf = BatchedSafetyFilter(tmpl, n_envs)
+    m = envs[0].model
+    mirror = mj.MjData(m)
+    clock = time.perf_counter_ns
+    n = bf.n
+    obs = np.zeros((n_envs, n))
+    for i, e in enumerate(envs):
+        o, _ = e.reset(seed=i)
+        obs[i] = o
+        bf.reset_env(i, o)
+    # environment i starts lag_i steps late, so that at any time some are resting, some pass the
+    # obstacle (QP active) and some track freely; timing starts once all have started
+    lag = np.array([(i * 7500) // n_envs for i in range(n_envs)]) if n_envs > 1 else np.zeros(1, int)
+    t_filter, t_mj, t_env = [], [], []
+    u_nom = np.zeros((n_envs, n))
+    for step in range(steps + int(lag.max())):
+        mask = step >= lag
+        for i in np.flatnonzero(mask):
+            u_nom[i], _ = pids[i].predict(obs[i])
+        t0 = clock()
+        u = bf.filter(u_nom, mask)
+        t1 = clock()
+        done = []
+        for i in np.flatnonzero(mask):
+            o, _, term, trunc, _ = envs[i].step(u[i])
+            obs[i] = o
+            if term or trunc:
+                done.append(i)
+        t2 = clock()
+        bf.advance(obs, mask)
+        t3 = clock()
+        for i in done:
+            o, _ = envs[i].reset()
+            pids[i].reset()
+            obs[i] = o
+            bf.reset_env(i, o)
+        mirror.qpos[:] = envs[0].data.qpos
+        mirror.qvel[:] = envs[0].data.qvel
+        mirror.ctrl[:] = envs[0].data.ctrl
+        mirror.qfrc_applied[:] = envs[0].data.qfrc_applied
+        t4 = clock()
+        mj.mj_step(m, mirror)
+        t5 = clock()
+        if mask.all():
+            t_filter.append((t1 - t0 + t3 - t2) / 1e3 / n_envs)
+            t_mj.append((t5 - t4) / 1e3)
+            t_env.append((t2 - t1) / 1e3 / n_envs)
+    ref = float(np.median(t_mj))
+    counts = {}
+    return {"n_envs": n_envs, "steps": len(t_filter), "mj_step": _stats(t_mj, ref),
+            "per_env_filter": _stats(t_filter, ref), "per_env_env_step": _stats(t_env, ref),
+            "kernels": True, "status_counts": counts}

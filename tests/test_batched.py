@@ -1,0 +1,186 @@
+"""Compiled hot path (esocbf_gym._kernels / _fastpath) and the batched filter: the same numbers
+as the reference implementations (Pinocchio, PIQP, the filter's Python path)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import esocbf_gym  # noqa: F401
+from esocbf_gym import ESOCBFSafetyFilter
+from esocbf_gym.agents import PIDController
+from esocbf_gym.envs import MODEL_PATH
+from esocbf_gym.robot_model import PinocchioRobotModel
+
+pytest.importorskip("numba")
+from esocbf_gym import _kernels as kn  # noqa: E402
+from esocbf_gym.batched import BatchedSafetyFilter  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_qp import LB, N, TAU, UB, _rel_err, assert_kkt, piqp_reference  # noqa: E402
+
+
+def test_serial_chain_matches_pinocchio():
+    rm = PinocchioRobotModel.from_mjcf(MODEL_PATH, "ee")
+    ch = kn.SerialChain(rm.pinocchio_model, rm._fid)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        q = rng.uniform(-2.8, 2.8, 7)
+        v = rng.normal(0, 2, 7)
+        o, t = ch.compute(q, v), rm.compute(q, v)
+        for a, b in ((o.M, t.M), (o.Minv, t.Minv), (o.JMinv, t.JMinv), (o.G, t.G), (o.p, t.p), (o.J, t.J),
+                     (o.Jdv, t.Jdot_v)):
+            assert _rel_err(a, b) <= 1e-10
+        u = rng.normal(0, 20, 7)
+        assert _rel_err(ch.solve_mass(q, u), rm.solve_mass(q, u)) <= 1e-10
+
+
+def _filter_like_problem(rng, k, accel):
+    """Rows like the filter's: K barrier rows of varied scale, optionally the 2n joint-limit rows
+    lo ≤ M⁻¹u ≤ hi of a random SPD M, often active; feasible by construction."""
+    n = N
+    u_nom = rng.normal(size=n) * TAU * rng.choice([0.3, 1.0, 2.0])
+    A = rng.normal(size=(k, n)) * rng.choice([1e-3, 1e-1, 1.0, 30.0])
+    uc = np.clip(u_nom, LB, UB)
+    x_feas = rng.uniform(-0.6, 0.6, n) * TAU
+    gx, g = A @ x_feas, A @ uc
+    b = np.minimum(gx - rng.uniform(-0.2, 0.8, k) * np.maximum(0.0, gx - g), gx)
+    if accel:
+        Q = rng.normal(size=(n, n))
+        Minv = np.linalg.inv(Q @ Q.T / n + np.diag(rng.uniform(0.05, 2, n)))
+        acc = Minv @ x_feas
+        if rng.random() < 0.5:
+            lo, hi = acc - rng.uniform(0, 2, n), acc + rng.uniform(0, 2, n)
+        else:
+            lim = np.abs(acc) * rng.uniform(1.0, 3.0, n) + rng.uniform(0, 5, n)
+            lo, hi = -lim, lim
+        A = np.vstack([A, Minv, -Minv])
+        b = np.concatenate([b, lo, -hi])
+    return u_nom, A, b
+
+
+def test_compiled_qp_matches_piqp_on_12000_filter_shaped_problems():
+    rng = np.random.default_rng(0)
+    ref = piqp_reference()
+    span = 1.0 + TAU
+    counts = {}
+    worst = 0.0
+    for it in range(12_000):
+        u_nom, A, b = _filter_like_problem(rng, (1, 2, 10)[it % 3], it % 4 != 0)
+        R = A.shape[0]
+        u, resid = np.zeros(N), np.zeros(R)
+        st = kn.qp_kernel(u_nom, np.ascontiguousarray(A), b, LB, UB, span, 1e-9, True, 4, u, resid,
+                          np.zeros((R + 2 * N, N)), np.zeros(R + 2 * N), np.zeros(3 * R + 8 * N))
+        counts[st] = counts.get(st, 0) + 1
+        if st == kn.QP_DEFER:
+            continue  # handed to SafetyQP (PIQP) by the caller
+        u_ref, refine = ref(u_nom, A, b, LB, UB)
+        assert u_ref is not None
+        err = _rel_err(u, u_ref)
+        if err > 1e-8:
+            err = _rel_err(u, refine())
+        assert err <= 1e-8, (it, st, err)
+        worst = max(worst, err)
+        if it % 20 == 0:
+            assert_kkt(u, u_nom, A, b, LB, UB, tol=1e-8)
+    # the exact paths settle (nearly) everything; PIQP is the exception
+    assert counts.get(kn.QP_OPTIMAL, 0) > 5000 and counts.get(kn.QP_FAST, 0) > 500
+    assert counts.get(kn.QP_DEFER, 0) <= 0.01 * 12_000
+
+
+def _scenario_run(kernels, steps=None, **kw):
+    env = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), kernels=kernels, **kw)
+    pid = PIDController.from_env(env)
+    obs, _ = env.reset(seed=0)
+    us, sts = [], []
+    done = False
+    while not done:
+        a, _ = pid.predict(obs)
+        obs, _, term, trunc, info = env.step(a)
+        us.append(info["safety_filter"]["u_safe"])
+        sts.append(info["safety_filter"]["qp_status"])
+        done = term or trunc or (steps is not None and len(us) >= steps)
+    return np.array(us), sts, env
+
+
+@pytest.mark.parametrize("mass_at", ["measured", "estimate"])
+def test_compiled_filter_equals_python_path_on_the_paper_scenario(mass_at):
+    u_py, st_py, _ = _scenario_run(False, mass_matrix_at=mass_at)
+    u_k, st_k, env = _scenario_run(True, mass_matrix_at=mass_at)
+    assert env.kernels
+    assert st_py == st_k
+    assert {"fast_path", "optimal", "unconstrained", "pass"} <= set(st_k)
+    np.testing.assert_allclose(u_k, u_py, rtol=0, atol=1e-8)
+
+
+def test_compiled_path_with_predictive_eso_equals_python_path():
+    kw = dict(env_kwargs=None)
+    del kw
+    env_kw = dict(action_delay=0.005, reference_start=0.5, reference_duration=1.0, episode_duration=1.5)
+    res = []
+    for kernels in (False, True):
+        env = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0", **env_kw), kernels=kernels)
+        pid = PIDController.from_env(env)
+        obs, _ = env.reset(seed=0)
+        us = []
+        for _ in range(1500):
+            a, _ = pid.predict(obs)
+            obs, _, term, trunc, info = env.step(a)
+            us.append((info["safety_filter"]["u_safe"], info["safety_filter"]["z_hat"]))
+            if term or trunc:
+                break
+        res.append(us)
+    assert len(res[0]) == len(res[1])
+    for (u0, z0), (u1, z1) in zip(*res):
+        np.testing.assert_allclose(u1, u0, atol=1e-8)
+        np.testing.assert_allclose(z1, z0, atol=1e-9)
+
+
+def test_batched_filter_equals_single_filters():
+    n_envs, lag = 3, (0, 1500, 3000)
+    tmpl = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"))
+    bf = BatchedSafetyFilter(tmpl, n_envs)
+    envs = [gym.make("esocbf_gym/PandaObstacle-v0").unwrapped for _ in range(n_envs)]
+    pids = [PIDController.from_env(e) for e in envs]
+    singles = [ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), kernels=False) for _ in range(n_envs)]
+    s_pids = [PIDController.from_env(s) for s in singles]
+    obs = np.zeros((n_envs, 7))
+    s_obs = []
+    for i in range(n_envs):
+        obs[i], _ = envs[i].reset(seed=0)
+        bf.reset_env(i, obs[i])
+        s_obs.append(singles[i].reset(seed=0)[0])
+    seen = set()
+    for step in range(7000):
+        mask = np.array([step >= lg for lg in lag])
+        u_nom = np.zeros((n_envs, 7))
+        for i in np.flatnonzero(mask):
+            u_nom[i], _ = pids[i].predict(obs[i])
+        u = bf.filter(u_nom, mask).copy()
+        for i in np.flatnonzero(mask):
+            obs[i], *_ = envs[i].step(u[i])
+        bf.advance(obs, mask)
+        info = bf.info()
+        for i in np.flatnonzero(mask):
+            a, _ = s_pids[i].predict(s_obs[i])
+            s_obs[i], _, _, _, si = singles[i].step(a)
+            sf = si["safety_filter"]
+            assert info["qp_status"][i] == sf["qp_status"], (step, i)
+            np.testing.assert_allclose(u[i], sf["u_safe"], rtol=0, atol=1e-8)
+            seen.add(sf["qp_status"])
+    assert {"fast_path", "optimal", "unconstrained", "pass"} <= seen
+
+
+def test_kernels_flag():
+    env = gym.make("esocbf_gym/PandaObstacle-v0")
+    assert not ESOCBFSafetyFilter(env, kernels=False).kernels
+    sound = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), config="configs/sound.yaml") \
+        if Path("configs/sound.yaml").exists() else None
+    if sound is not None:
+        assert not sound.kernels and "robust" in sound.kernels_unavailable
+        with pytest.raises(ValueError, match="unavailable"):
+            ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), config="configs/sound.yaml", kernels=True)
