@@ -814,6 +814,8 @@ def _analyse(case: Case, filt: Any, stats: Any, arrays: dict[str, np.ndarray], e
     m["err_dd_comp_t_conv"] = float(te[rest][above[-1]]) if above.size else 0.0
     w = (te >= 2.0) & (te < 3.0)
     m["err_dd_comp_std_2_3s"] = float(np.std(err[w, 2, j])) if np.any(w) else None
+    # step-to-step fluctuation (insensitive to slow transients): std of the first difference / √2
+    m["err_dd_comp_jitter_2_3s"] = float(np.std(np.diff(err[w, 2, j])) / math.sqrt(2)) if np.sum(w) > 2 else None
     m["err_dd_comp_rms_after_3s"] = float(np.sqrt(np.mean(err[te >= 3.0, 2, j] ** 2))) if np.any(te >= 3.0) else None
 
     omega = filt.omega
@@ -860,6 +862,9 @@ def _analyse(case: Case, filt: Any, stats: Any, arrays: dict[str, np.ndarray], e
     cart = np.linalg.norm(p[L:] - pz, axis=1)
     series["cart_err"] = cart.astype(np.float32)
     m["cart_within_margin"] = float(np.mean(cart <= gamma[:M]))
+    m["cart_err_at_min_distance"] = float(cart[min(kmin, M - 1)])
+    near = (dist[:M] < 0.02) & act[:M]
+    m["cart_err_max_near_obstacle"] = float(cart[near].max()) if np.any(near) else None
     m["cart_err_max_after_release"] = None
     m["cart_excess_max"] = float(np.max(cart - gamma[:M]))
     if m.get("release_t") is not None:
@@ -1142,6 +1147,7 @@ _CSV_COLUMNS = (
     "cart_err_max_after_release_mm", "cart_excess_max_mm", "margin_at_min_distance_mm", "margin_at_first_intervention_mm",
     "min_h_hat_active", "min_psi1_active", "neg_h_hat_active", "neg_psi1_active", "err_q_max_after_3s",
     "err_qd_max_after_3s", "err_dd_max_after_3s", "err_dd_comp_t_conv_s", "err_dd_comp_std_2_3s",
+    "err_dd_comp_jitter_2_3s", "cart_err_at_min_distance_mm", "cart_err_max_near_obstacle_mm",
     "dd_abs_max", "dd_rate_max", "sound_delta_d", "rollout_s", "wall_s", "warnings", "error",
 )
 
@@ -1173,7 +1179,10 @@ def _row(r: dict[str, Any]) -> dict[str, Any]:
         "neg_h_hat_active": m.get("neg_h_hat_active"), "neg_psi1_active": m.get("neg_psi1_active"),
         "err_q_max_after_3s": m.get("err_q_max_after_3s"), "err_qd_max_after_3s": m.get("err_qd_max_after_3s"),
         "err_dd_max_after_3s": m.get("err_dd_max_after_3s"), "err_dd_comp_t_conv_s": m.get("err_dd_comp_t_conv"),
-        "err_dd_comp_std_2_3s": m.get("err_dd_comp_std_2_3s"), "dd_abs_max": m.get("dd_abs_max"),
+        "err_dd_comp_std_2_3s": m.get("err_dd_comp_std_2_3s"),
+        "err_dd_comp_jitter_2_3s": m.get("err_dd_comp_jitter_2_3s"),
+        "cart_err_at_min_distance_mm": mm(m.get("cart_err_at_min_distance")),
+        "cart_err_max_near_obstacle_mm": mm(m.get("cart_err_max_near_obstacle")), "dd_abs_max": m.get("dd_abs_max"),
         "dd_rate_max": m.get("dd_rate_max"), "sound_delta_d": m.get("sound_delta_d"),
         "rollout_s": r.get("rollout_s"), "wall_s": r.get("wall_s"),
         "warnings": " | ".join(r.get("warnings", [])), "error": r.get("error", ""),
@@ -1335,20 +1344,21 @@ def _checks(results: list[dict[str, Any]], cfgs: list[ReproConfig]) -> list[str]
                 continue
             m = r["metrics"]
             end = "" if not r["stats"].get("reflex") else f" (reflex at {r['stats']['steps'] / 1000:.2f} s)"
-            parts.append(f"{lab}: t_conv {_fmt(m.get('err_dd_comp_t_conv'), 2)} s, std "
-                         f"{_fmt(m.get('err_dd_comp_std_2_3s'), 4)}, RMS while moving "
+            parts.append(f"{lab}: t_conv {_fmt(m.get('err_dd_comp_t_conv'), 2)} s, jitter "
+                         f"{_fmt(m.get('err_dd_comp_jitter_2_3s'), 5)}, RMS while moving "
                          f"{_fmt(m.get('err_dd_comp_rms_after_3s'), 3)}{end}")
         if parts:
             line(f"Fig. {fig_e}(d), component {comp} of the Δd error (rad/s²; t_conv: last time above 5 % of its "
-                 f"peak before the reference moves; std over 2–3 s at rest; RMS after 3 s), noise-free: "
-                 + "; ".join(parts) + ".")
+                 f"peak before the reference moves; jitter: std of its step-to-step change / √2 over 2–3 s at rest; "
+                 f"RMS after 3 s), noise-free: " + "; ".join(parts) + ".")
         parts = []
         for r, lab in noisy:
             if r is None:
                 continue
             m = r["metrics"]
             end = "" if not r["stats"].get("reflex") else f" (reflex at {r['stats']['steps'] / 1000:.2f} s)"
-            parts.append(f"{lab}: t_conv {_fmt(m.get('err_dd_comp_t_conv'), 2)} s, std {_fmt(m.get('err_dd_comp_std_2_3s'), 4)}{end}")
+            parts.append(f"{lab}: t_conv {_fmt(m.get('err_dd_comp_t_conv'), 2)} s, jitter "
+                         f"{_fmt(m.get('err_dd_comp_jitter_2_3s'), 5)}{end}")
         if parts:
             line(f"Fig. {fig_e}(d) with measurement noise {cfg.observation_noise:g} rad: " + "; ".join(parts) + ".")
 
@@ -1386,8 +1396,11 @@ def _checks(results: list[dict[str, Any]], cfgs: list[ReproConfig]) -> list[str]
             line(f"Paper bound, {sec}: ‖x − x̂‖ ≤ γ(δ, t) held on {100 * min(r['metrics']['paper_within_gamma'] for r in esos):.1f}–"
                  f"{100 * max(r['metrics']['paper_within_gamma'] for r in esos):.1f} % of the steps (worst `{lo['name']}`, "
                  f"max ratio {lo['metrics']['paper_max_ratio']:.3g}); main run {100 * mm['paper_within_gamma']:.1f} %, "
-                 f"max ratio {mm['paper_max_ratio']:.3g}. The Cartesian error ‖p(q) − p(ẑ1)‖ stayed within the "
-                 f"margin on {100 * mm['cart_within_margin']:.1f} % of the steps (max excess {1e3 * mm['cart_excess_max']:.2f} mm).")
+                 f"max ratio {mm['paper_max_ratio']:.3g}, first exceeded at t = {_fmt(mm.get('paper_first_exceed_t'), 3)} s. "
+                 f"The Cartesian error ‖p(q) − p(ẑ1)‖ stayed within the margin on {100 * mm['cart_within_margin']:.1f} % "
+                 f"of the steps (max excess {1e3 * mm['cart_excess_max']:.2f} mm); within 20 mm of the obstacle surface it "
+                 f"reached {_fmt(mm.get('cart_err_max_near_obstacle'), 2, 1e3)} mm while the margin was "
+                 f"{_fmt(mm.get('margin_at_min_distance'), 4, 1e3)} mm at the closest approach.")
         for scale in cfg.disturbance_scales:
             rs = _sel(results, section=sec, delay=L0, dist_scale=scale, noise=0.0)
             rs = [r for r in rs if r["case"]["controller"] != "eso_cbf" or
@@ -1454,7 +1467,7 @@ def _basis(ref_p: np.ndarray, c: np.ndarray, p_main: np.ndarray | None) -> tuple
 
 
 def _traj(ax_p: Any, ax_d: Any, runs: list[tuple[str, dict[str, np.ndarray] | None]], unf: dict[str, np.ndarray] | None,
-          basis: tuple[np.ndarray, np.ndarray], t_from: float, title: str) -> None:
+          basis: tuple[np.ndarray, np.ndarray], t_from: float, title: str, categorical: bool = False) -> None:
     """Trajectory in the plane (reference direction, deflection direction) through the obstacle
     centre, and the true distance to the obstacle surface over time."""
     import matplotlib.pyplot as plt
@@ -1472,25 +1485,28 @@ def _traj(ax_p: Any, ax_d: Any, runs: list[tuple[str, dict[str, np.ndarray] | No
         ax_p.plot(d @ u, d @ w, "k--", lw=1.2, label="preset (reference)")
     ax_p.add_patch(plt.Circle((0.0, 0.0), r, color="tab:red", alpha=0.35, label=f"obstacle (r = {r * 100:g} cm)"))
     cmap = plt.get_cmap("viridis")
+    palette = ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
     if unf is not None:
         d = unf["ee_pos_true"] - c
         ax_p.plot(d @ u, d @ w, color="tab:gray", lw=1.5, label="unfiltered")
         k = unf["t"] >= t_from
         ax_d.plot(unf["t"][k], 1e3 * unf["dist"][k], color="tab:gray", lw=1.5, label="unfiltered")
-    ymax = 0.0
+    ymax, ymin = 0.0, 0.0
     for i, (lab, a) in enumerate(runs):
         if a is None:
             continue
-        col = cmap(0.9 * i / max(1, len(runs) - 1))
+        col = palette[i % len(palette)] if categorical else cmap(0.9 * i / max(1, len(runs) - 1))
+        lw = 2.2 if categorical and lab.startswith("ESO-CBF paper") else 1.3
         d = a["ee_pos_true"] - c
-        ax_p.plot(d @ u, d @ w, color=col, lw=1.3, label=lab)
+        ax_p.plot(d @ u, d @ w, color=col, lw=lw, label=lab)
         k = a["t"] >= t_from
-        ax_d.plot(a["t"][k], 1e3 * a["dist"][k], color=col, lw=1.3, label=lab)
+        ax_d.plot(a["t"][k], 1e3 * a["dist"][k], color=col, lw=lw, label=lab)
         near = k & (np.abs(d @ u) < 0.06)
         if np.any(near):
             ymax = max(ymax, float(np.max(d[near] @ w)))
+            ymin = min(ymin, float(np.min(d[near] @ w)))
     ax_p.set_xlim(-0.11, 0.11)
-    ax_p.set_ylim(-0.025, max(0.045, min(0.2, 1.25 * ymax + 0.005)))
+    ax_p.set_ylim(max(-0.1, min(-0.025, 1.25 * ymin - 0.005)), min(0.1, max(0.045, 1.25 * ymax + 0.005)))
     ax_p.set_aspect("equal", adjustable="box")
     ax_p.set_xlabel("s: along the reference direction, from the obstacle centre (m)")
     ax_p.set_ylabel("n: deflection direction (m)")
@@ -1684,7 +1700,7 @@ def _fig_baselines(results: list[dict[str, Any]], cfgs: list[ReproConfig], store
         basis = _basis(src["reference_p"], src["center"], src["ee_pos_true"])
         sc = _scenario(rs[0]["case"] if rs else unf["case"])
         _traj(axs[row, 0], axs[row, 1], runs, store(unf), basis, cfg.env.reference_start,
-              f"{cfg.section}: {sc} — baselines vs ESO-CBF")
+              f"{cfg.section}: {sc} — baselines vs ESO-CBF", categorical=True)
     fig.suptitle("Baselines (same PID, same scenarios): no filter, HOCBF-QP with finite differences and the nominal "
                  "model, oracle HOCBF-QP, ESO-CBF", fontsize=12)
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.04, top=1.0 - 0.3 / len(scen), wspace=0.18, hspace=0.32)
