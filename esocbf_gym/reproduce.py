@@ -856,6 +856,14 @@ def _analyse(case: Case, filt: Any, stats: Any, arrays: dict[str, np.ndarray], e
         m["sound_max_ratio_position"] = frac["sound"]["max_ratio_position"]
         series["sound_position"] = arr["sound.pos"].astype(np.float32)
         series["pos_err"] = arr["pos_err"].astype(np.float32)
+        # the same bound in metres: ‖p(q) − p(ẑ1)‖ ≤ Σ_k ρ_k |q_k − ẑ1,k| (margins.joint_lipschitz)
+        from esocbf_gym.margins import model_lipschitz
+
+        rho = model_lipschitz(model)
+        cart_bound = arr["sound.pos"] @ rho
+        series["sound_cart_bound"] = cart_bound.astype(np.float32)
+        m["sound_cart_bound_peak"] = float(cart_bound.max())
+        m["sound_cart_bound_inf"] = float(sb.position_inf @ rho)
 
     # Cartesian estimate error vs the margin the filter used (metres).
     pz = np.array([model.ee_position(z[k, 0]) for k in range(M)])
@@ -910,6 +918,24 @@ def _execute(cases: list[Case], out_dir: Path, workers: int, progress: bool, des
     bar.close()
     order = {c.name: i for i, c in enumerate(cases)}
     return sorted(results, key=lambda r: order[r["name"]])
+
+
+def _command(args: argparse.Namespace) -> str:
+    parts = ["esocbf-gym reproduce"]
+    for c in args.config or []:
+        parts.append(f"--config {c}")
+    parts.append(f"--out {args.out}")
+    if args.quick:
+        parts.append("--quick")
+    if args.workers != 1:
+        parts.append(f"--workers {args.workers}")
+    if args.docs:
+        parts.append(f"--docs {args.docs}")
+    if args.only:
+        parts.append(f"--only '{args.only}'")
+    if args.no_figures:
+        parts.append("--no-figures")
+    return " ".join(parts)
 
 
 def _git_info() -> dict[str, Any]:
@@ -1027,7 +1053,7 @@ def run(name: str, args: argparse.Namespace) -> int:
     from esocbf_gym.io import atomic_write_json, atomic_write_text
 
     meta = {
-        "command": "esocbf-gym reproduce " + " ".join(sys.argv[2:] if len(sys.argv) > 2 else []),
+        "command": _command(args),
         "quick": quick, "workers": workers, "out": str(out), "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
         "git": _git_info(), "versions": _versions(), "cpu_count": os.cpu_count(),
         "wall_time_runs_s": wall_runs,
@@ -1257,7 +1283,7 @@ def write_summary(results: list[dict[str, Any]], cfgs: list[ReproConfig], out: P
     L.append("## Runs: safety and performance")
     L.append("")
     hdr = ["run", "scenario", "controller", "viol.", "min dist", "RMSE", "interv.", "relaxed/brake", "start",
-           "max|u| 1–4", "max|u| 5–7", "end", "wall s"]
+           "max|u| 1–4", "max|u| 5–7", "end", "rollout s"]
     trs = []
     for r, row in zip(results, rows):
         if r["status"] != "ok":
@@ -1490,7 +1516,7 @@ def _traj(ax_p: Any, ax_d: Any, runs: list[tuple[str, dict[str, np.ndarray] | No
         d = unf["ee_pos_true"] - c
         ax_p.plot(d @ u, d @ w, color="tab:gray", lw=1.5, label="unfiltered")
         k = unf["t"] >= t_from
-        ax_d.plot(unf["t"][k], 1e3 * unf["dist"][k], color="tab:gray", lw=1.5, label="unfiltered")
+        ax_d.plot(unf["t"][k], unf["dist"][k], color="tab:gray", lw=1.5, label="unfiltered")
     ymax, ymin = 0.0, 0.0
     for i, (lab, a) in enumerate(runs):
         if a is None:
@@ -1500,7 +1526,7 @@ def _traj(ax_p: Any, ax_d: Any, runs: list[tuple[str, dict[str, np.ndarray] | No
         d = a["ee_pos_true"] - c
         ax_p.plot(d @ u, d @ w, color=col, lw=lw, label=lab)
         k = a["t"] >= t_from
-        ax_d.plot(a["t"][k], 1e3 * a["dist"][k], color=col, lw=lw, label=lab)
+        ax_d.plot(a["t"][k], a["dist"][k], color=col, lw=lw, label=lab)
         near = k & (np.abs(d @ u) < 0.06)
         if np.any(near):
             ymax = max(ymax, float(np.max(d[near] @ w)))
@@ -1514,9 +1540,9 @@ def _traj(ax_p: Any, ax_d: Any, runs: list[tuple[str, dict[str, np.ndarray] | No
     ax_p.legend(fontsize=7, loc="upper left")
     ax_p.grid(alpha=0.3)
     ax_d.axhline(0.0, color="tab:red", lw=1)
-    ax_d.set_ylim(-22, 60)
+    ax_d.set_ylim(-0.022, 0.06)
     ax_d.set_xlabel("t (s)")
-    ax_d.set_ylabel("‖p(q) − c‖ − r (mm), true")
+    ax_d.set_ylabel("‖p(q) − c‖ − r (m), true")
     ax_d.set_title("distance to the obstacle surface", fontsize=10)
     ax_d.legend(fontsize=7, loc="upper right")
     ax_d.grid(alpha=0.3)
@@ -1577,12 +1603,12 @@ def _fig_errors(results: list[dict[str, Any]], cfg: ReproConfig, store: _Store, 
             continue
         e = a["err"][:, 2, j].astype(float)
         tt = a["t"][: len(e)]
-        k = (tt >= 1.0) & (tt <= 3.0)
-        ax.plot(tt[k], e[k], color=cmap(0.9 * i / 3), lw=0.8, label=f"ω{i + 1}")
+        k = (tt >= 2.0) & (tt <= 3.0)
+        ax.plot(tt[k], e[k] - np.mean(e[k]) if np.any(k) else e[k], color=cmap(0.9 * i / 3), lw=0.8, label=f"ω{i + 1}")
         shown = True
     ax.set_xlabel(tlab, fontsize=8)
-    ax.set_ylabel(f"Δd{j + 1} − ẑ3,{j + 1} (rad/s²)")
-    ax.set_title(f"(d′) as (d), measurement noise {cfg.observation_noise:g} rad, at rest (1–3 s)", fontsize=10)
+    ax.set_ylabel(f"Δd{j + 1} − ẑ3,{j + 1} minus its mean (rad/s²)")
+    ax.set_title(f"(d′) as (d) with measurement noise {cfg.observation_noise:g} rad, at rest (2–3 s)", fontsize=10)
     ax.grid(alpha=0.3)
     if shown:
         ax.legend(fontsize=8)
@@ -1727,13 +1753,16 @@ def _fig_bounds(results: list[dict[str, Any]], cfgs: list[ReproConfig], store: _
             s = _stride(M)
             ax.semilogy(tt[::s], a["cart_err"][::s] + 1e-12, lw=1.2, label="‖p(q) − p(ẑ1)‖ (true, m)")
             ax.semilogy(tt[::s], a["margin"][:M][::s] + 1e-15, lw=1.2, label="margin m(t) used (m)")
+            if "sound_cart_bound" in a:
+                ax.semilogy(tt[::s], a["sound_cart_bound"][:M][::s] + 1e-15, "--", lw=1.0,
+                            label=f"sound bound Σρ_k φ1,k at ω1 (m), δ_d = {r['metrics'].get('sound_delta_d', 0):g}")
             for rr in _sel(results, margin="sound", **base):
                 b = store(rr)
-                if b is not None and "cart_err" in b:
-                    Mb = len(b["cart_err"])
+                if b is not None and "sound_cart_bound" in b:
+                    Mb = len(b["sound_cart_bound"])
                     sb = _stride(Mb)
-                    ax.semilogy(b["t"][:Mb][::sb], b["margin"][:Mb][::sb] + 1e-15, "--", lw=1.0,
-                                label=f"sound margin, {rr['case']['omega_label']} (m)")
+                    ax.semilogy(b["t"][:Mb][::sb], b["sound_cart_bound"][::sb] + 1e-15, ":", lw=1.2,
+                                label=f"sound bound at ω = {rr['case']['omega_label']} (m)")
             ax.set_ylim(1e-7, 1e3)
             ax.set_title(f"({'ab'[col]}) {cfg.section}, ω1 δ1{' l_p = %g ms' % (1e3 * cfg.delays[0]) if L else ''}: "
                          "Cartesian estimate error vs margin", fontsize=10)
