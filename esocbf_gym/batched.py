@@ -240,7 +240,7 @@ class BatchedSafetyFilter:
 # benchmark (esocbf_gym.bench)
 # ============================================================================================
 def bench_batched(n_envs: int, steps: int, *, solver: str = "piqp", backend: str = "auto", mujoco: Any = None,
-                  np: Any = np) -> dict[str, Any] | None:
+                  np: Any = np, mass_matrix_at: str | None = None) -> dict[str, Any] | None:
     """Per-environment cost of the batched filter for n_envs PandaObstacle-v0 environments
     driven by their PIDs (the paper scenario, shifted in time per environment so that QP-active
     and inactive steps mix), interleaved with one mj_step per batch step."""
@@ -253,7 +253,8 @@ def bench_batched(n_envs: int, steps: int, *, solver: str = "piqp", backend: str
 
     if backend == "python":
         return None
-    tmpl = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), FilterConfig(solver=solver))
+    over = {"solver": solver} if mass_matrix_at is None else {"solver": solver, "mass_matrix_at": mass_matrix_at}
+    tmpl = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), FilterConfig(**over))
     if not tmpl.kernels:
         return None
     import mujoco as mj
@@ -274,6 +275,7 @@ def bench_batched(n_envs: int, steps: int, *, solver: str = "piqp", backend: str
     # obstacle (QP active) and some track freely; timing starts once all have started
     lag = np.array([(i * 7500) // n_envs for i in range(n_envs)]) if n_envs > 1 else np.zeros(1, int)
     t_filter, t_mj, t_env = [], [], []
+    statuses: list[str] = []
     u_nom = np.zeros((n_envs, n))
     for step in range(steps + int(lag.max())):
         mask = step >= lag
@@ -304,11 +306,13 @@ def bench_batched(n_envs: int, steps: int, *, solver: str = "piqp", backend: str
         mj.mj_step(m, mirror)
         t5 = clock()
         if mask.all():
+            statuses.extend(bf.statuses.tolist())
             t_filter.append((t1 - t0 + t3 - t2) / 1e3 / n_envs)
             t_mj.append((t5 - t4) / 1e3)
             t_env.append((t2 - t1) / 1e3 / n_envs)
     ref = float(np.median(t_mj))
-    counts = {}
+    counts = {str(k): int(v) for k, v in zip(*np.unique(np.asarray(statuses, dtype=str), return_counts=True))} \
+        if statuses else {}
     return {"n_envs": n_envs, "steps": len(t_filter), "mj_step": _stats(t_mj, ref),
             "per_env_filter": _stats(t_filter, ref), "per_env_env_step": _stats(t_env, ref),
             "kernels": True, "status_counts": counts}

@@ -263,7 +263,7 @@ def _replay(env: Any, rec: list[dict[str, Any]], reps: int):
     return res
 
 
-def _batched(n_envs: int, steps: int, solver: str, backend: str):
+def _batched(n_envs: int, steps: int, solver: str, backend: str, mass_matrix_at: str | None = None):
     """Per-environment cost of the batched filter for n_envs Panda environments."""
     import mujoco
     import numpy as np
@@ -272,7 +272,8 @@ def _batched(n_envs: int, steps: int, solver: str, backend: str):
         from esocbf_gym.batched import bench_batched
     except ImportError:
         return None
-    return bench_batched(n_envs, steps, solver=solver, backend=backend, mujoco=mujoco, np=np)
+    return bench_batched(n_envs, steps, solver=solver, backend=backend, mujoco=mujoco, np=np,
+                         mass_matrix_at=mass_matrix_at)
 
 
 def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), batch_steps=7500,
@@ -332,7 +333,7 @@ def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), ba
         del qp_t
     res["batched"] = {}
     for nb in batch or ():
-        r = _batched(nb, 500 if quick else batch_steps, solver, backend)
+        r = _batched(nb, 500 if quick else batch_steps, solver, backend, mass_matrix_at)
         if r is not None:
             res["batched"][f"N={nb}"] = r
     res["targets"] = _targets(res)
