@@ -1393,9 +1393,10 @@ def _checks(results: list[dict[str, Any]], cfgs: list[ReproConfig]) -> list[str]
                 return f"{lab}: –"
             st, m = r["stats"], r["metrics"]
             end = "" if not st.get("reflex") else f", reflex at {st['steps'] / 1000:.2f} s"
+            mfi = m.get("margin_at_first_intervention")
             return (f"{lab}: viol {st['violations']}, min dist {1e3 * st['min_distance']:.1f} mm, RMSE "
                     f"{1e3 * st['tracking_rmse']:.1f} mm, margin at first intervention "
-                    f"{_fmt(m.get('margin_at_first_intervention'), 3, 1e3)} mm{end}")
+                    f"{'–' if mfi is None else f'{1e3 * mfi:.2g}'} mm{end}")
 
         deltas = [conserv(_one(results, controller="eso_cbf", margin="paper", omega_label="ω1",
                                delta_label=f"δ{j + 1}", **base), f"δ{j + 1}") for j in range(len(cfg.paper.deltas))]
@@ -1416,17 +1417,20 @@ def _checks(results: list[dict[str, Any]], cfgs: list[ReproConfig]) -> list[str]
                  if neg else "") + f". Main run: min ĥ = {_fmt(main['metrics'].get('min_h_hat_active'), 6)} m², "
              f"min ψ1 = {_fmt(main['metrics'].get('min_psi1_active'), 6)} m²/s after release at "
              f"{_fmt(main['metrics'].get('release_t'), 3)} s.")
-        esos = [r for r in _sel(results, controller="eso_cbf", section=sec) if r["metrics"].get("paper_within_gamma") is not None]
+        esos = [r for r in _sel(results, controller="eso_cbf", margin="paper", section=sec)
+                if r["metrics"].get("paper_within_gamma") is not None and not r["warnings"]]
         if esos:
             lo = min(esos, key=lambda r: r["metrics"]["paper_within_gamma"])
-            line(f"Paper bound, {sec}: ‖x − x̂‖ ≤ γ(δ, t) held on {100 * min(r['metrics']['paper_within_gamma'] for r in esos):.1f}–"
+            line(f"Paper bound, {sec} (paper-margin runs with a stable observer): ‖x − x̂‖ ≤ γ(δ, t) held on {100 * min(r['metrics']['paper_within_gamma'] for r in esos):.1f}–"
                  f"{100 * max(r['metrics']['paper_within_gamma'] for r in esos):.1f} % of the steps (worst `{lo['name']}`, "
                  f"max ratio {lo['metrics']['paper_max_ratio']:.3g}); main run {100 * mm['paper_within_gamma']:.1f} %, "
                  f"max ratio {mm['paper_max_ratio']:.3g}, first exceeded at t = {_fmt(mm.get('paper_first_exceed_t'), 3)} s. "
                  f"The Cartesian error ‖p(q) − p(ẑ1)‖ stayed within the margin on {100 * mm['cart_within_margin']:.1f} % "
                  f"of the steps (max excess {1e3 * mm['cart_excess_max']:.2f} mm); within 20 mm of the obstacle surface it "
-                 f"reached {_fmt(mm.get('cart_err_max_near_obstacle'), 2, 1e3)} mm while the margin was "
-                 f"{_fmt(mm.get('margin_at_min_distance'), 4, 1e3)} mm at the closest approach.")
+                 f"reached {_fmt(mm.get('cart_err_max_near_obstacle'), 2, 1e3)} mm; at the closest approach "
+                 f"(true distance {1e3 * main['stats']['min_distance']:.2f} mm) it was "
+                 f"{_fmt(mm.get('cart_err_at_min_distance'), 2, 1e3)} mm and the margin "
+                 f"{1e3 * mm.get('margin_at_min_distance', 0.0):.2g} mm.")
         for scale in cfg.disturbance_scales:
             rs = _sel(results, section=sec, delay=L0, dist_scale=scale, noise=0.0)
             rs = [r for r in rs if r["case"]["controller"] != "eso_cbf" or
