@@ -17,10 +17,13 @@ only: no real controller has them; f_dis is the one that acted during the previo
 knows about an input delay: with ``action_delay`` > 0 both apply the QP as if the torque acted at
 once — exactly what an unaware user would do.
 
-Both add the same joint acceleration / velocity limit rows as `ESOCBFSafetyFilter` (beyond the
-paper; `FilterConfig.accel_limit_scale`, `velocity_limit_scale`, `velocity_limit_gain`) on their
-own acceleration estimate q̈̂ = M⁻¹u + Δd, so that the comparison isolates the state/uncertainty
-information, not the reflex protection. Set ``accel_limit_scale=0`` for the bare HOCBF.
+By default both add the same joint acceleration / velocity limit rows as `ESOCBFSafetyFilter`
+(beyond the paper; `FilterConfig.accel_limit_scale`, `velocity_limit_scale`,
+`velocity_limit_gain`) on their own acceleration estimate q̈̂ = M⁻¹u + Δd, so that a comparison can
+isolate the state/uncertainty information from the reflex protection; ``accel_limit_scale=0``
+gives the bare HOCBF. `BASELINES` names the four variants used by ``esocbf-gym reproduce``:
+"hocbf_fd" (bare: what a user would write), "hocbf_fd_limits", "hocbf_oracle" (with the rows, the
+same QP as the ESO-CBF) and "hocbf_oracle_bare".
 
 Both report ``info["safety_filter"]`` with the keys of `ESOCBFSafetyFilter` (u_nom, u_safe,
 intervened, h_hat, psi1, gamma (always 0), qp_status, solve_time_s, z_hat, phase ("active"),
