@@ -34,8 +34,8 @@ state the QP used: rows q (rad), q̇ (rad/s), Δd (rad/s²).
 >>> from esocbf_gym.baselines import FiniteDifferenceHOCBF
 >>> env = FiniteDifferenceHOCBF(gym.make("esocbf_gym/PandaObstacle-v0"))
 >>> obs, info = env.reset(seed=0)
->>> sorted(info["safety_filter"])[:3]
-['gamma', 'h_hat', 'intervened']
+>>> {"u_nom", "u_safe", "intervened", "qp_status", "z_hat"} <= set(info["safety_filter"])
+True
 """
 
 from __future__ import annotations
