@@ -41,11 +41,13 @@ disturbance_scales: [1.0, 2.0]    # scenarios: f_dis x scale (2x stays far withi
 observation_noise: 3.0e-5         # rad: extra omega sweep with measurement noise for Fig. 4(d) (0 = none)
 sound:                            # FilterConfig(margin="sound") runs (beyond the paper)
   omegas:
-    - [20.0, 10.0, 20.0, 10.0, 5.0, 5.0, 5.0]     # the paper's omega_1: the sound margin is metres
-    - [40.0]                                      # 40 rad/s on every joint
+    - [40.0]                                      # 40 rad/s on every joint: the robust row is never met at rest
+    - [200.0]                                     # the sound preset (configs/sound.yaml)
   delta_d: auto                   # bound on |d Delta_d/dt| (rad/s^3): auto = measured in the unfiltered run x safety_factor
   safety_factor: 2.0
   round_to: 50.0                  # round the auto delta_d up to a multiple of this
+  k1: 20.0                        # barrier gains of the sound runs (the robust terms need k1*k2*h to outweigh them)
+  k2: 20.0
 baselines: [none, hocbf_fd, hocbf_fd_limits, hocbf_oracle, hocbf_oracle_bare]
 pid:
   decoupled: false                # the paper's decentralised PID (PIDController.from_env defaults)

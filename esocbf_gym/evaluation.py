@@ -117,12 +117,13 @@ def rollout(env: Any, policy: Any, seed: int | None = None, *, record: bool = Fa
 
 
 def _record(rec: dict[str, list], info: dict[str, Any], u: np.ndarray) -> None:
-    for key in ("t", "q_true", "qd_true", "ee_pos_true", "h_true", "cost", "disturbance"):
+    for key in ("t", "q_true", "qd_true", "ee_pos_true", "h_true", "cost", "f_dis", "p_ref"):
         if key in info:
             rec.setdefault(key, []).append(np.copy(info[key]))
     rec.setdefault("u_applied", []).append(np.copy(u))
     sf = info.get("safety_filter")
     if sf is not None:
-        for key in ("z_hat", "h_hat", "psi1", "gamma", "u_nom", "u_safe"):
+        for key in ("z_hat", "h_hat", "psi1", "gamma", "u_nom", "u_safe", "intervened"):
             rec.setdefault(key, []).append(np.copy(sf[key]))
         rec.setdefault("qp_status", []).append(sf["qp_status"])
+        rec.setdefault("phase", []).append(sf.get("phase", "active"))

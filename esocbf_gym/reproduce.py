@@ -263,6 +263,8 @@ class SoundParams:
     delta_d: float | str = "auto"  # rad/s³, or "auto"
     safety_factor: float = 2.0
     round_to: float = 50.0
+    k1: float | None = None  # 1/s: class-K gains of the sound runs (None: the filter section's)
+    k2: float | None = None
 
     @classmethod
     def from_dict(cls, data: Any, where: str) -> SoundParams:
@@ -277,6 +279,8 @@ class SoundParams:
             delta_d=dd,
             safety_factor=_num(f"{where}.safety_factor", d.get("safety_factor", 2.0), positive=True),
             round_to=_num(f"{where}.round_to", d.get("round_to", 50.0), nonneg=True),
+            k1=None if d.get("k1") is None else _num(f"{where}.k1", d["k1"], positive=True),
+            k2=None if d.get("k2") is None else _num(f"{where}.k2", d["k2"], positive=True),
         )
 
 
@@ -515,6 +519,9 @@ def build_cases(cfg: ReproConfig, *, quick: bool = False, delta_d: float | None 
             overrides: dict[str, Any] = {"omega": w, "delta": p.deltas[j], "delay": delay, "margin": margin}
             if margin == "sound":
                 overrides["delta_d"] = delta_d
+                for gain in ("k1", "k2"):
+                    if getattr(cfg.sound, gain) is not None:
+                        overrides[gain] = getattr(cfg.sound, gain)
             fcfg = cfg.filter.replace(**overrides).to_dict()
             tail = f"esocbf-{margin}-{oname}-d{j + 1}"
             dlabel = f"δ{j + 1}"

@@ -1,4 +1,4 @@
-"""`ESOCBFSafetyFilter`: the ESO-CBF safety filter as a `gymnasium.Wrapper`.
+r"""`ESOCBFSafetyFilter`: the ESO-CBF safety filter as a `gymnasium.Wrapper`.
 
 The wrapper only connects pure pieces: the observer (`observer.py`, eq. 11 / eq. 22), the error
 bound (`bounds.py`, eqs. 14, 20, 26), the margin (`margins.py`), the barrier rows (`barriers.py`,
@@ -67,7 +67,7 @@ Example
 >>> action, _ = pid.predict(obs)
 >>> obs, reward, terminated, truncated, info = env.step(action)
 >>> sorted(info["safety_filter"])[:3]
-['gamma', 'h_hat', 'intervened']
+['gamma', 'h_hat', 'hold_expired']
 """
 
 from __future__ import annotations
@@ -141,7 +141,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
     | intervened | bool | ‖u_safe − u_nom‖ > 1e-9 |
     | h_hat | m² | ĥ(ẑ1) per obstacle (eq. 28) |
     | psi1 | m²/s | ψ1 = ĥ̇ + k1 ĥ per obstacle |
-    | gamma | m | the margin m(t) added to every radius |
+    | gamma | m | the margin m(t) added to every radius (0 in the sound mode, whose robustness is in the rows) |
     | qp_status | str | unconstrained, fast_path, optimal, relaxed, fallback_brake, hold, pass, invalid_input |
     | solve_time_s | s | time spent in the QP |
     | z_hat | – | observer state (3, n): ẑ1 rad, ẑ2 rad/s, ẑ3 rad/s² |
