@@ -1,11 +1,11 @@
 meta:
-  command: esocbf-gym reproduce --out /tmp/rpaper --workers 2 --docs docs/results/paper
+  command: esocbf-gym reproduce --out /tmp/lead/paper --workers 2 --docs docs/results/paper
   quick: false
   workers: 2
-  out: /tmp/rpaper
-  date: 2026-12-12 21:18:40 UTC
+  out: /tmp/lead/paper
+  date: 2026-12-12 21:24:45 UTC
   git:
-    commit: e5333c700291f4df9972908b11432e6faddade44
+    commit: fd4597034de3eef1cad9696fbf7a2349c82cb8d3
     modified_tracked_files: []
   versions:
     python: 3.11.7
@@ -18,7 +18,7 @@ meta:
     gymnasium: 1.4.0
     matplotlib: 3.11.2
   cpu_count: 2
-  wall_time_runs_s: 131.74110521400007
+  wall_time_runs_s: 92.36332032900009
 configs:
 - file: /work/main/configs/paper_eso.yaml
   section: eso
@@ -188,17 +188,13 @@ configs:
   observation_noise: 3.0e-05
   sound:
     omegas:
-    - - 20.0
-      - 10.0
-      - 20.0
-      - 10.0
-      - 5.0
-      - 5.0
-      - 5.0
     - - 40.0
+    - - 200.0
     delta_d: auto
     safety_factor: 2.0
     round_to: 50.0
+    k1: 20.0
+    k2: 20.0
   baselines:
   - none
   - hocbf_fd
@@ -1094,113 +1090,6 @@ cases:
   - 5.0
   - 5.0
   delta: 203.0
-- name: eso-esocbf-sound-w1-d1
-  section: eso
-  controller: eso_cbf
-  margin: sound
-  omega_label: ω1
-  delta_label: δ1
-  delay: 0.0
-  dist_scale: 1.0
-  noise: 0.0
-  env_id: esocbf_gym/PandaObstacle-v0
-  env_kwargs:
-    disturbance:
-    - 6.0
-    - 6.0
-    - 6.0
-    - 6.0
-    - 2.0
-    - 2.0
-    - 2.0
-    disturbance_ramp: 0.25
-    obstacle_center:
-    - 0.295
-    - 0.038
-    - 0.458
-    obstacle_radius: 0.02
-    episode_duration: 7.5
-    reference_start: 3.0
-    delay_prefill: gravity
-    reflexes: true
-    action_delay: 0.0
-    torque_limits:
-    - 87.0
-    - 87.0
-    - 87.0
-    - 87.0
-    - 12.0
-    - 12.0
-    - 12.0
-    observation_noise: 0.0
-  filter:
-    omega:
-    - 20.0
-    - 10.0
-    - 20.0
-    - 10.0
-    - 5.0
-    - 5.0
-    - 5.0
-    beta:
-    - 3.0
-    - 3.0
-    - 1.0
-    delta: 203.0
-    delta_d: 300.0
-    k1: 10.0
-    k2: 5.0
-    delay: 0.0
-    margin: sound
-    discretization: foh
-    z3_init: zero
-    solver: piqp
-    fast_path: true
-    slack_weight: 1000000.0
-    brake_gain: 20.0
-    hold_gain: 100.0
-    start: pass
-    max_hold_time: 5.0
-    on_invalid_action: raise
-    observe_estimates: false
-    mass_matrix_at: measured
-    mu1: 1.0
-    mu2: 10.0
-    accel_limit_scale: 0.8
-    velocity_limit_scale: 0.9
-    velocity_limit_gain: 10.0
-    margin_rate: null
-    report_timing: true
-  q0:
-  - 0.0
-  - -0.785398163397448
-  - 0.0
-  - -2.356194490192345
-  - 0.0
-  - 2.356194490192345
-  - 0.785398163397448
-  seed: 0
-  pid_decoupled: false
-  qdd_max:
-  - 15.0
-  - 7.5
-  - 10.0
-  - 12.5
-  - 15.0
-  - 20.0
-  - 20.0
-  mu1: 1.0
-  delta_d: 300.0
-  error_component: 4
-  omega:
-  - 20.0
-  - 10.0
-  - 20.0
-  - 10.0
-  - 5.0
-  - 5.0
-  - 5.0
-  delta: 203.0
 - name: eso-esocbf-sound-w40-d1
   section: eso
   controller: eso_cbf
@@ -1249,8 +1138,8 @@ cases:
     - 1.0
     delta: 203.0
     delta_d: 300.0
-    k1: 10.0
-    k2: 5.0
+    k1: 20.0
+    k2: 20.0
     delay: 0.0
     margin: sound
     discretization: foh
@@ -1295,6 +1184,101 @@ cases:
   error_component: 4
   omega:
   - 40.0
+  delta: 203.0
+- name: eso-esocbf-sound-w200-d1
+  section: eso
+  controller: eso_cbf
+  margin: sound
+  omega_label: '200'
+  delta_label: δ1
+  delay: 0.0
+  dist_scale: 1.0
+  noise: 0.0
+  env_id: esocbf_gym/PandaObstacle-v0
+  env_kwargs:
+    disturbance:
+    - 6.0
+    - 6.0
+    - 6.0
+    - 6.0
+    - 2.0
+    - 2.0
+    - 2.0
+    disturbance_ramp: 0.25
+    obstacle_center:
+    - 0.295
+    - 0.038
+    - 0.458
+    obstacle_radius: 0.02
+    episode_duration: 7.5
+    reference_start: 3.0
+    delay_prefill: gravity
+    reflexes: true
+    action_delay: 0.0
+    torque_limits:
+    - 87.0
+    - 87.0
+    - 87.0
+    - 87.0
+    - 12.0
+    - 12.0
+    - 12.0
+    observation_noise: 0.0
+  filter:
+    omega:
+    - 200.0
+    beta:
+    - 3.0
+    - 3.0
+    - 1.0
+    delta: 203.0
+    delta_d: 300.0
+    k1: 20.0
+    k2: 20.0
+    delay: 0.0
+    margin: sound
+    discretization: foh
+    z3_init: zero
+    solver: piqp
+    fast_path: true
+    slack_weight: 1000000.0
+    brake_gain: 20.0
+    hold_gain: 100.0
+    start: pass
+    max_hold_time: 5.0
+    on_invalid_action: raise
+    observe_estimates: false
+    mass_matrix_at: measured
+    mu1: 1.0
+    mu2: 10.0
+    accel_limit_scale: 0.8
+    velocity_limit_scale: 0.9
+    velocity_limit_gain: 10.0
+    margin_rate: null
+    report_timing: true
+  q0:
+  - 0.0
+  - -0.785398163397448
+  - 0.0
+  - -2.356194490192345
+  - 0.0
+  - 2.356194490192345
+  - 0.785398163397448
+  seed: 0
+  pid_decoupled: false
+  qdd_max:
+  - 15.0
+  - 7.5
+  - 10.0
+  - 12.5
+  - 15.0
+  - 20.0
+  - 20.0
+  mu1: 1.0
+  delta_d: 300.0
+  error_component: 4
+  omega:
+  - 200.0
   delta: 203.0
 - name: eso-fdis2x-unfiltered
   section: eso
@@ -1903,113 +1887,6 @@ cases:
   - 5.0
   - 5.0
   delta: 203.0
-- name: eso-fdis2x-esocbf-sound-w1-d1
-  section: eso
-  controller: eso_cbf
-  margin: sound
-  omega_label: ω1
-  delta_label: δ1
-  delay: 0.0
-  dist_scale: 2.0
-  noise: 0.0
-  env_id: esocbf_gym/PandaObstacle-v0
-  env_kwargs:
-    disturbance:
-    - 12.0
-    - 12.0
-    - 12.0
-    - 12.0
-    - 4.0
-    - 4.0
-    - 4.0
-    disturbance_ramp: 0.25
-    obstacle_center:
-    - 0.295
-    - 0.038
-    - 0.458
-    obstacle_radius: 0.02
-    episode_duration: 7.5
-    reference_start: 3.0
-    delay_prefill: gravity
-    reflexes: true
-    action_delay: 0.0
-    torque_limits:
-    - 87.0
-    - 87.0
-    - 87.0
-    - 87.0
-    - 12.0
-    - 12.0
-    - 12.0
-    observation_noise: 0.0
-  filter:
-    omega:
-    - 20.0
-    - 10.0
-    - 20.0
-    - 10.0
-    - 5.0
-    - 5.0
-    - 5.0
-    beta:
-    - 3.0
-    - 3.0
-    - 1.0
-    delta: 203.0
-    delta_d: 300.0
-    k1: 10.0
-    k2: 5.0
-    delay: 0.0
-    margin: sound
-    discretization: foh
-    z3_init: zero
-    solver: piqp
-    fast_path: true
-    slack_weight: 1000000.0
-    brake_gain: 20.0
-    hold_gain: 100.0
-    start: pass
-    max_hold_time: 5.0
-    on_invalid_action: raise
-    observe_estimates: false
-    mass_matrix_at: measured
-    mu1: 1.0
-    mu2: 10.0
-    accel_limit_scale: 0.8
-    velocity_limit_scale: 0.9
-    velocity_limit_gain: 10.0
-    margin_rate: null
-    report_timing: true
-  q0:
-  - 0.0
-  - -0.785398163397448
-  - 0.0
-  - -2.356194490192345
-  - 0.0
-  - 2.356194490192345
-  - 0.785398163397448
-  seed: 0
-  pid_decoupled: false
-  qdd_max:
-  - 15.0
-  - 7.5
-  - 10.0
-  - 12.5
-  - 15.0
-  - 20.0
-  - 20.0
-  mu1: 1.0
-  delta_d: 300.0
-  error_component: 4
-  omega:
-  - 20.0
-  - 10.0
-  - 20.0
-  - 10.0
-  - 5.0
-  - 5.0
-  - 5.0
-  delta: 203.0
 - name: eso-fdis2x-esocbf-sound-w40-d1
   section: eso
   controller: eso_cbf
@@ -2058,8 +1935,8 @@ cases:
     - 1.0
     delta: 203.0
     delta_d: 300.0
-    k1: 10.0
-    k2: 5.0
+    k1: 20.0
+    k2: 20.0
     delay: 0.0
     margin: sound
     discretization: foh
@@ -2104,6 +1981,101 @@ cases:
   error_component: 4
   omega:
   - 40.0
+  delta: 203.0
+- name: eso-fdis2x-esocbf-sound-w200-d1
+  section: eso
+  controller: eso_cbf
+  margin: sound
+  omega_label: '200'
+  delta_label: δ1
+  delay: 0.0
+  dist_scale: 2.0
+  noise: 0.0
+  env_id: esocbf_gym/PandaObstacle-v0
+  env_kwargs:
+    disturbance:
+    - 12.0
+    - 12.0
+    - 12.0
+    - 12.0
+    - 4.0
+    - 4.0
+    - 4.0
+    disturbance_ramp: 0.25
+    obstacle_center:
+    - 0.295
+    - 0.038
+    - 0.458
+    obstacle_radius: 0.02
+    episode_duration: 7.5
+    reference_start: 3.0
+    delay_prefill: gravity
+    reflexes: true
+    action_delay: 0.0
+    torque_limits:
+    - 87.0
+    - 87.0
+    - 87.0
+    - 87.0
+    - 12.0
+    - 12.0
+    - 12.0
+    observation_noise: 0.0
+  filter:
+    omega:
+    - 200.0
+    beta:
+    - 3.0
+    - 3.0
+    - 1.0
+    delta: 203.0
+    delta_d: 300.0
+    k1: 20.0
+    k2: 20.0
+    delay: 0.0
+    margin: sound
+    discretization: foh
+    z3_init: zero
+    solver: piqp
+    fast_path: true
+    slack_weight: 1000000.0
+    brake_gain: 20.0
+    hold_gain: 100.0
+    start: pass
+    max_hold_time: 5.0
+    on_invalid_action: raise
+    observe_estimates: false
+    mass_matrix_at: measured
+    mu1: 1.0
+    mu2: 10.0
+    accel_limit_scale: 0.8
+    velocity_limit_scale: 0.9
+    velocity_limit_gain: 10.0
+    margin_rate: null
+    report_timing: true
+  q0:
+  - 0.0
+  - -0.785398163397448
+  - 0.0
+  - -2.356194490192345
+  - 0.0
+  - 2.356194490192345
+  - 0.785398163397448
+  seed: 0
+  pid_decoupled: false
+  qdd_max:
+  - 15.0
+  - 7.5
+  - 10.0
+  - 12.5
+  - 15.0
+  - 20.0
+  - 20.0
+  mu1: 1.0
+  delta_d: 300.0
+  error_component: 4
+  omega:
+  - 200.0
   delta: 203.0
 - name: eso-esocbf-paper-w2-d1
   section: eso
