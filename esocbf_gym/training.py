@@ -290,6 +290,18 @@ def _versions() -> dict[str, str]:
 
     out = {"esocbf_gym": esocbf_gym.__version__, "gymnasium": gymnasium.__version__,
            "python": sys.version.split()[0]}
+    try:  # the code a run used: commit and whether the checkout had local changes
+        import subprocess
+
+        here = Path(__file__).resolve().parent
+        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=5)
+        if rev.returncode == 0:
+            dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                                   capture_output=True, text=True, timeout=5).stdout.strip()
+            out["git_commit"] = rev.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
     try:
         import stable_baselines3
         import torch
