@@ -438,6 +438,8 @@ def test_render_rgb_array(env_id: str) -> None:
         img = env.render()
     except Exception as exc:  # no usable GL backend on this machine
         env.close()
+        if os.environ.get("CI"):  # CI installs libegl1/libgl1: rendering must work there
+            raise
         pytest.skip(f"offscreen rendering unavailable: {exc}")
     assert isinstance(img, np.ndarray) and img.shape == (120, 160, 3) and img.dtype == np.uint8
     assert img.std() > 0  # not a blank frame
