@@ -27,7 +27,8 @@ import numpy as np
 
 from esocbf_gym.robot_model import ModelTerms
 
-_STATUS = {0: "unconstrained", 1: "fast_path", 2: "optimal"}
+_STATUS = ("unconstrained", "fast_path", "optimal")
+_F64 = np.dtype(np.float64)
 
 
 def unavailable_reason(filt: Any) -> str | None:
@@ -99,6 +100,10 @@ class FastStep:
         self.obs = obs
         self.qp = filt.qp
         self.report_timing = cfg.report_timing
+        self.observe_estimates = cfg.observe_estimates
+        self.dt = filt.dt
+        self.pre, self.post = kn.fast_pre, kn.fast_post
+        self.u, self.meas = V["u"], V["meas"]
         self.start_hold = cfg.start == "hold"
         # the spec's q_from_obs is obs[..., joint_position_slice]: read the slice directly
         spec = getattr(filt.env.unwrapped, "safety_spec", None)
@@ -116,6 +121,8 @@ class FastStep:
         self.mtab = tab
         np.copyto(self.V["cen"], filt.centers)
         np.copyto(self.V["rad"], filt.radii)
+        # fast_pre's scalars: dt, max_hold_time, the margin's last growth step, start="hold"
+        self.V["ext"][:] = (filt.dt, filt.config.max_hold_time, filt._k_peak, 1.0 if self.start_hold else 0.0)
 
     def warmup(self) -> None:
         """Compile (or load from the cache) every kernel once."""
@@ -128,90 +135,103 @@ class FastStep:
 
     # ------------------------------------------------------------------ the step
     def step(self, filt: Any, action: Any):
-        n = self.n
-        # cheap acceptance of the usual action (float64 (n,), finite: a·a is finite), else the
-        # filter's full check with its error messages
-        if type(action) is np.ndarray and action.dtype == np.float64 and action.shape == (n,) \
-                and math.isfinite(action.dot(action)):
-            u_nom = action
-        else:
+        """One filter step in two compiled calls (``fast_pre`` before env.step, ``fast_post``
+        after); None hands the step to the filter's Python path (invalid action with
+        on_invalid_action="safe", M(ẑ1) not positive definite), before anything was changed."""
+        obs = self.obs
+        k = filt._k
+        q_k = filt._q_k
+        if type(action) is not np.ndarray or action.dtype is not _F64:
+            action = filt._check_action(action)
+            if action is None:
+                return None
+        active = 0 if filt._phase == "start" else 1
+        try:
+            r, gamma, solve_time = self.pre(self.P, self.X, self.Cst, self.offs, obs._buf,
+                                            obs._hist if self.peso else self.nohist, obs._ptr if self.peso else 0,
+                                            self.mtab, k, q_k, action, active)
+        except TypeError:  # an array of another layout / shape: the checked copy
             u_nom = filt._check_action(action)
             if u_nom is None:
-                return None  # invalid action: the Python path handles the policy
-        kn, V, obs = self.kn, self.V, self.obs
-        np.copyto(V["q"], filt._q_k)
-        np.copyto(V["u_nom"], u_nom)
-        if self.peso:
-            hist, ptr = obs._hist, obs._ptr
-        else:
-            hist, ptr = self.nohist, 0
-        k = filt._k
-        flags = kn.pre_kernel(self.P, self.X, self.Cst, self.offs, obs._buf, hist, ptr, self.mtab, k)
-        if flags & 4:
-            return None  # M(ẑ1) not positive definite: the Python path reports it
-        if filt._phase == "start":
-            ready = k >= filt._k_peak and (flags & 3) == 3
-            if ready:
-                filt._phase = "active"
-            elif k * filt.dt >= filt.config.max_hold_time:
-                filt._phase = "active"
+                return None
+            action = np.ascontiguousarray(u_nom)
+            r, gamma, solve_time = self.pre(self.P, self.X, self.Cst, self.offs, obs._buf,
+                                            obs._hist if self.peso else self.nohist, obs._ptr if self.peso else 0,
+                                            self.mtab, k, np.ascontiguousarray(q_k), action, active)
+        if r >= 16:
+            filt._phase = "active"
+            if r >= 48:
                 filt._hold_expired = True
-        u = V["u"]
-        t0 = time.perf_counter()
-        if filt._phase == "start":
-            if self.start_hold:
-                np.copyto(u, filt._hold(self.terms, filt._q_k, obs.z_hat[1]))
-                status = "hold"
-            else:
-                np.minimum(u_nom, self.hi, out=u)
-                np.maximum(u, self.lo, out=u)
-                status = "pass"
+            r &= 15
+        if r < 3:
+            status = _STATUS[r]
+        elif r == 10:
+            status = "pass"
         else:
-            st = kn.qp_step(self.X, self.Cst, self.offs, n)
-            if st == 9:
-                res = self.qp.solve(u_nom, self.A, self.b, brake=V["brake"])
-                np.copyto(u, res.u)
-                status = res.status
-            else:
-                status = _STATUS[st]
-        solve_time = time.perf_counter() - t0
-        u_out = u.copy()
-        out = filt.env.step(u_out)
-        o, reward, terminated, truncated, info = out
-        q_next = self._q(filt, o)
-        p = kn.obs_step(obs._F, obs._buf, self.X, self.offs, self.P, hist, ptr, self.mode)
+            status = self._rare(filt, r, action)
+            if status is None:
+                return None
+            solve_time += status[1]
+            status = status[0]
+        u_out = self.u.copy()
+        o, reward, terminated, truncated, info = filt.env.step(u_out)
+        if self.q_slice is not None and type(o) is np.ndarray and o.dtype is _F64 and o.ndim == 1:
+            q_next = o[self.q_slice]
+        else:
+            q_next = np.ascontiguousarray(filt._extract_q(o))
+        hist = obs._hist if self.peso else self.nohist
+        p, dmax = self.post(obs._F, obs._buf, self.X, self.offs, self.P, hist, obs._ptr if self.peso else 0,
+                            self.mode, q_next)
         if p < 0:
-            raise np.linalg.LinAlgError("M(q) is not positive definite at the measurement")
+            if p == -2:  # q_next is not n finite values: the filter's check raises with its message
+                q_next = np.ascontiguousarray(filt._extract_q(o))
+                p, dmax = self.post(obs._F, obs._buf, self.X, self.offs, self.P, hist,
+                                    obs._ptr if self.peso else 0, self.mode, q_next)
+            if p < 0:
+                raise np.linalg.LinAlgError("M(q) is not positive definite at the measurement")
         if self.peso:
-            obs._ptr = int(p)
-            np.copyto(obs._zp, V["meas"])
+            obs._ptr = p
+            np.copyto(obs._zp, self.meas)
         obs.k += 1
         filt._q_k = q_next
-        filt._k = k + 1
+        filt._k = k = k + 1
         info["safety_filter"] = {
-            "u_nom": V["u_nom"].copy(),
+            "u_nom": action.copy(),
             "u_safe": u_out.copy(),
-            "intervened": bool(V["mvals"][3] > 1e-9),
+            "intervened": dmax > 1e-9,
             "h_hat": self.h.copy(),
             "psi1": self.psi1.copy(),
-            "gamma": float(V["mvals"][0]),
+            "gamma": gamma,
             "qp_status": status,
-            "solve_time_s": float(solve_time) if self.report_timing else 0.0,
+            "solve_time_s": solve_time if self.report_timing else 0.0,
             "z_hat": obs._z.copy(),
             "phase": filt._phase,
             "hold_expired": filt._hold_expired,
-            "t": filt._k * filt.dt,
+            "t": k * self.dt,
         }
-        return filt._observation(o), reward, terminated, truncated, info
+        if self.observe_estimates:
+            o = filt._observation(o)
+        return o, reward, terminated, truncated, info
 
-    def _q(self, filt: Any, obs: Any) -> np.ndarray:
-        """filt._extract_q with a cheap test for the usual case (a finite float64 vector)."""
-        if self.q_slice is not None and type(obs) is np.ndarray and obs.dtype == np.float64 and obs.ndim == 1:
-            q = obs[self.q_slice]
-            if q.shape == (self.n,) and math.isfinite(q.dot(q)):
-                return q
-        return filt._extract_q(obs)
-
+    def _rare(self, filt: Any, r: int, u_nom: np.ndarray):
+        """fast_pre codes other than a QP status or "pass": (status, extra solve time) or None."""
+        kn = self.kn
+        if r == kn.PRE_NOT_PD or r == kn.PRE_BAD_ACTION:
+            # M(ẑ1) not positive definite, or an action that is not n finite values: the Python
+            # path reports it (its own check raises or, with on_invalid_action="safe", brakes)
+            return None
+        t0 = time.perf_counter()
+        if r == kn.PRE_HOLD:
+            np.copyto(self.u, filt._hold(self.terms, filt._q_k, self.obs.z_hat[1]))
+            return "hold", time.perf_counter() - t0
+        if r == kn.PRE_QP_NEEDED:  # no clock in compiled code on this platform
+            r = kn.qp_step(self.X, self.Cst, self.offs, self.n)
+            if r < 3:
+                return _STATUS[r], time.perf_counter() - t0
+        # r == 9: a QP the exact solver cannot certify: SafetyQP (PIQP, relaxation, brake)
+        res = self.qp.solve(self.V["u_nom"], self.A, self.b, brake=self.V["brake"])
+        np.copyto(self.u, res.u)
+        return res.status, time.perf_counter() - t0
 
 def finite_vector(x: Any, n: int) -> np.ndarray | None:
     """x as an (n,) float64 array if it is one and finite (cheap test), else None."""

@@ -40,6 +40,9 @@ import math
 
 import numba as nb
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 _JIT = dict(cache=True, fastmath=False, boundscheck=False, nogil=True)
 
@@ -941,7 +944,7 @@ def observer_kernel(F, buf, nxt, meas, u, minv_u, mode, P, W, hist, ptr, Lf):
 # ============================================================================================
 ARENA_FIELDS = ("M", "L", "Minv", "JMinv", "G", "p", "J", "Jdv", "a", "drift", "A", "b", "h", "hd", "psi1",
                 "l2", "e", "reff", "q", "u_nom", "u", "resid", "brake", "mvals", "W", "C", "d", "qpw", "minv",
-                "meas", "uc", "cen", "rad", "nxt", "qlim3")
+                "meas", "uc", "cen", "rad", "nxt", "qlim3", "ext", "clk")
 NA = len(ARENA_FIELDS) + 1  # number of arena offsets (compile-time constant in the kernels)
 CONST_FIELDS = ("ca", "cd", "rob_w", "lb", "ub", "span", "qlim", "scal")
 
@@ -953,7 +956,7 @@ def arena_shapes(n: int, K: int, R: int) -> dict[str, tuple[int, ...]]:
         "l2": (K,), "e": (K, 3), "reff": (K,), "q": (n,), "u_nom": (n,), "u": (n,), "resid": (R,),
         "brake": (n,), "mvals": (4,), "W": (work_size(n),), "C": (R + 2 * n, n), "d": (R + 2 * n,),
         "qpw": (3 * R + 8 * n,), "minv": (n,), "meas": (n,), "uc": (n,), "cen": (K, 3), "rad": (K,),
-        "nxt": (3 * n,), "qlim3": (3, n),
+        "nxt": (3 * n,), "qlim3": (3, n), "ext": (4,), "clk": (2,),
     }
 
 
@@ -1131,6 +1134,126 @@ def margin_at(mtab, k, out):
         out[0] = mtab[k, 0]
         out[1] = mtab[k, 1]
         out[2] = mtab[k, 2]
+
+
+# ============================================================================================
+# single-filter entry points of esocbf_gym._fastpath: two compiled calls per step
+# ============================================================================================
+def _clock_id() -> int | None:
+    """The id of time.perf_counter's clock (CLOCK_MONOTONIC) where libc has clock_gettime."""
+    import sys
+    import time
+
+    if sys.platform.startswith(("linux", "darwin", "freebsd")):
+        return getattr(time, "CLOCK_MONOTONIC", None)
+    return None
+
+
+_CLOCK_ID = _clock_id()
+HAVE_CLOCK = _CLOCK_ID is not None
+
+
+@intrinsic
+def _clock_gettime(typingctx, ts_t):
+    """clock_gettime(CLOCK_MONOTONIC, ts) with ts two int64 (struct timespec); a direct libc
+    call (no ctypes pointer, so the callers stay cacheable)."""
+    def codegen(context, builder, sig, args):
+        arr = cgutils.create_struct_proxy(sig.args[0])(context, builder, value=args[0])
+        i8p = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(32), i8p])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "clock_gettime")
+        return builder.call(fn, [ir.Constant(ir.IntType(32), _CLOCK_ID or 0), builder.bitcast(arr.data, i8p)])
+
+    return nb.int32(ts_t), codegen
+
+
+if HAVE_CLOCK:
+    @nb.njit(**_JIT)
+    def _now(ts):
+        """Seconds of the monotonic clock (time.perf_counter's); ts: two int64 of scratch."""
+        _clock_gettime(ts)
+        return ts[0] + ts[1] * 1e-9
+else:  # pragma: no cover - platforms without clock_gettime: the caller times the QP
+    @nb.njit(**_JIT)
+    def _now(ts):
+        return 0.0
+
+
+# fast_pre codes (low 4 bits; bit 4 = left the start phase at this step, bit 5 = ... by max_hold_time)
+PRE_PASS, PRE_HOLD, PRE_NOT_PD, PRE_BAD_ACTION, PRE_QP_NEEDED = 10, 11, 12, 13, 14
+
+
+_A1 = nb.float64[::1]
+_A2 = nb.float64[:, ::1]
+
+
+@nb.njit(nb.types.Tuple((nb.int64, nb.float64, nb.float64))(
+    _A1, _A1, _A1, nb.int64[::1], _A1, _A2, nb.int64, _A2, nb.int64, _A1, _A1, nb.int64), **_JIT)
+def fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, q, u_nom, active):
+    """One filter step up to env.step: copies q_k and u_nom into the arena (13 if u_nom is not
+    n finite values, nothing written), pre_kernel (12: M(ẑ1) not positive definite), the start
+    phase's exit test (+16 when the phase ends at this step, +32 more when by max_hold_time),
+    then the clipped nominal (start="pass": 10), 11 (start="hold": the caller computes it), or
+    qp_step (its status; 9: the caller's SafetyQP). Returns (code, m(t_k), seconds spent choosing
+    u after the rows, i.e. in the QP). ext = (dt, max_hold_time, k_peak, start_hold)."""
+    n = int(P[0])
+    off = offs[:NA]
+    if u_nom.shape[0] != n:
+        return PRE_BAD_ACTION, 0.0, 0.0
+    for i in range(n):
+        if not math.isfinite(u_nom[i]):
+            return PRE_BAD_ACTION, 0.0, 0.0
+    qa = _v1(X, off, 18)
+    ua = _v1(X, off, 19)
+    for i in range(n):
+        qa[i] = q[i]
+        ua[i] = u_nom[i]
+    f = pre_kernel(P, X, Cst, offs, zbuf, hist, ptr, mtab, k)
+    if f & 4:
+        return PRE_NOT_PD, 0.0, 0.0
+    m = _v1(X, off, 23)[0]
+    ext = _v1(X, off, 35)
+    code = 0
+    if active == 0:
+        if k >= ext[2] and (f & 3) == 3:
+            active = 1
+            code = 16
+        elif k * ext[0] >= ext[1]:
+            active = 1
+            code = 48
+    ts = _v1(X, off, 36).view(np.int64)
+    if active == 0:
+        if ext[3] > 0.0:
+            return code + PRE_HOLD, m, 0.0
+        coff = offs[NA:]
+        lb = _v1(Cst, coff, 3)
+        ub = _v1(Cst, coff, 4)
+        u = _v1(X, off, 20)
+        t0 = _now(ts)
+        for c in range(n):
+            x = ua[c]
+            u[c] = lb[c] if x < lb[c] else (ub[c] if x > ub[c] else x)
+        return code + PRE_PASS, m, _now(ts) - t0
+    if not HAVE_CLOCK:
+        return code + PRE_QP_NEEDED, m, 0.0
+    t0 = _now(ts)
+    st = qp_step(X, Cst, offs, n)
+    return code + st, m, _now(ts) - t0
+
+
+@nb.njit(nb.types.Tuple((nb.int64, nb.float64))(_A2, _A1, _A1, nb.int64[::1], _A1, _A2, nb.int64, nb.int64, _A1),
+         **_JIT)
+def fast_post(F, zbuf, X, offs, P, hist, ptr, mode, q_next):
+    """After env.step: if q_next is n finite values (else (−2, 0): nothing done), obs_step with
+    the arena's q_k and u. Returns (its ring pointer or −1, max_i |u_i − u_nom,i|)."""
+    n = int(P[0])
+    if q_next.shape[0] != n:
+        return -2, 0.0
+    for i in range(n):
+        if not math.isfinite(q_next[i]):
+            return -2, 0.0
+    p = obs_step(F, zbuf, X, offs, P, hist, ptr, mode)
+    return p, _v1(X, offs[:NA], 23)[3]
 
 
 # ============================================================================================
