@@ -1,14 +1,18 @@
 """The compiled per-step path of `ESOCBFSafetyFilter` (``kernels=True``, the default when numba
 is installed and the configuration allows it).
 
-Same arithmetic as the filter's Python path, in three compiled calls per step
-(`esocbf_gym._kernels`): ``pre_kernel`` (innovation, margin at step k, model terms at (ẑ1, a),
-barrier + joint-limit rows, braking torque, start-phase tests), ``qp_step`` (box projection,
-exact one-row sweep, exact dual active set; anything it cannot certify goes to the filter's own
-`SafetyQP`, i.e. PIQP / relaxation / brake), and ``obs_step`` (ESO / predictive-ESO period with
-M(q_k)⁻¹u from a second mass matrix at the measurement, or from the factor at ẑ1 with
-``mass_matrix_at="estimate"``). The buffers are views of one arena, so `info` and the start
-phase read exactly what the kernels wrote.
+Same arithmetic as the filter's Python path, in two compiled calls per step
+(`esocbf_gym._kernels`): ``fast_pre`` before env.step — the action's check (n finite values),
+``pre_kernel`` (innovation, margin at step k, model terms at (ẑ1, a), barrier + joint-limit rows,
+braking torque, start-phase tests), the start phase's exit test, and the clipped nominal or
+``qp_step`` (box projection, exact one-row sweep, exact dual active set; anything it cannot
+certify goes to the filter's own `SafetyQP`, i.e. PIQP / relaxation / brake) timed inside the
+compiled code with the clock of ``time.perf_counter`` (``solve_time_s``) — and ``fast_post``
+after it — the measurement's check and the ESO / predictive-ESO period with M(q_k)⁻¹u from a
+second mass matrix at the measurement, or from the factor at ẑ1 with
+``mass_matrix_at="estimate"``. The buffers are views of one arena, so `info` and the start phase
+read exactly what the kernels wrote. Anything unusual (another dtype or layout, an invalid
+action, M not positive definite) goes through the filter's own checks and Python path.
 
 Used when: numba imports, the robot model is a `PinocchioRobotModel` of a serial revolute chain
 (the model terms are then evaluated from Pinocchio's parameters by `_kernels.SerialChain`,
@@ -95,6 +99,7 @@ class FastStep:
         self.nohist = np.zeros((0, n))
         obs = filt.observer
         self.peso = getattr(obs, "delay_steps", 0) > 0
+        self.hist = obs._hist if self.peso else self.nohist  # the PESO's history buffer (never replaced)
         self.lo, self.hi = C["lb"], C["ub"]
         self.P = self.chain.params
         self.obs = obs
@@ -147,17 +152,16 @@ class FastStep:
                 return None
         active = 0 if filt._phase == "start" else 1
         try:
-            r, gamma, solve_time = self.pre(self.P, self.X, self.Cst, self.offs, obs._buf,
-                                            obs._hist if self.peso else self.nohist, obs._ptr if self.peso else 0,
-                                            self.mtab, k, q_k, action, active)
+            r, gamma, solve_time = self.pre(self.P, self.X, self.Cst, self.offs, obs._buf, self.hist,
+                                            obs._ptr if self.peso else 0, self.mtab, k, q_k, action, active)
         except TypeError:  # an array of another layout / shape: the checked copy
             u_nom = filt._check_action(action)
             if u_nom is None:
                 return None
             action = np.ascontiguousarray(u_nom)
-            r, gamma, solve_time = self.pre(self.P, self.X, self.Cst, self.offs, obs._buf,
-                                            obs._hist if self.peso else self.nohist, obs._ptr if self.peso else 0,
-                                            self.mtab, k, np.ascontiguousarray(q_k), action, active)
+            r, gamma, solve_time = self.pre(self.P, self.X, self.Cst, self.offs, obs._buf, self.hist,
+                                            obs._ptr if self.peso else 0, self.mtab, k, np.ascontiguousarray(q_k),
+                                            action, active)
         if r >= 16:
             filt._phase = "active"
             if r >= 48:
@@ -179,7 +183,7 @@ class FastStep:
             q_next = o[self.q_slice]
         else:
             q_next = np.ascontiguousarray(filt._extract_q(o))
-        hist = obs._hist if self.peso else self.nohist
+        hist = self.hist
         p, dmax = self.post(obs._F, obs._buf, self.X, self.offs, self.P, hist, obs._ptr if self.peso else 0,
                             self.mode, q_next)
         if p < 0:
@@ -298,8 +302,17 @@ def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
         if s == 9:
             fs.qp.solve(V["u_nom"], fs.A, fs.b, brake=V["brake"])
 
+    def step_pre() -> None:
+        s = kn.fast_pre(fs.P, X, fs.Cst, fs.offs, obs._buf, hist, 0, fs.mtab, st["k"], st["q"], st["u_nom"], 1)[0]
+        if s & 15 == 9:
+            fs.qp.solve(V["u_nom"], fs.A, fs.b, brake=V["brake"])
+
+    def step_post() -> None:
+        kn.fast_post(obs._F, scratch, X, fs.offs, fs.P, hist, 0, fs.mode, st["q"])
+
     return {
-        "order": ["observer_measured", "observer_estimate", "bound", "model", "rows", "pre", "qp"],
+        "order": ["observer_measured", "observer_estimate", "bound", "model", "rows", "pre", "qp", "step_pre",
+                  "step_post"],
         "labels": {
             "observer_measured": "observer update, M⁻¹u at measured q (2nd mass matrix)",
             "observer_estimate": "observer update, M⁻¹u from the factor at ẑ1",
@@ -308,7 +321,10 @@ def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
             "rows": "barrier + joint-limit rows",
             "pre": "fused call: innovation + margin + model + rows + brake",
             "qp": "QP solve",
+            "step_pre": "the step's 1st call (fast_pre): checks + fused call + start phase + QP",
+            "step_post": "the step's 2nd call (fast_post): q check + observer update",
         },
         "load": load, "observer_measured": observer_measured, "observer_estimate": observer_estimate,
-        "bound": bound, "model": model, "rows": rows, "pre": pre, "qp": qp,
+        "bound": bound, "model": model, "rows": rows, "pre": pre, "qp": qp, "step_pre": step_pre,
+        "step_post": step_post,
     }

@@ -113,8 +113,8 @@ class SerialChain:
 
 
 def work_size(n: int) -> int:
-    # R, org, zax, com (18n) | M, L of chain_minv_u (2n²) | scratch (7n + 36, see _scratch)
-    return 25 * n + 2 * n * n + 64
+    # R, org, zax, com (18n) | M, L of chain_minv_u (2n²) | scratch (7n + 36 + n², see _scratch)
+    return 25 * n + 3 * n * n + 64
 
 
 class ChainOut:
@@ -211,12 +211,11 @@ def _mass(n, mass, inertia, arm, R, org, zax, com, M, S):
         mb = mass[b]
         # world inertia about the COM: R I Rᵀ
         for a in range(3):
+            t0 = R[b, a, 0] * inertia[b, 0, 0] + R[b, a, 1] * inertia[b, 1, 0] + R[b, a, 2] * inertia[b, 2, 0]
+            t1 = R[b, a, 0] * inertia[b, 0, 1] + R[b, a, 1] * inertia[b, 1, 1] + R[b, a, 2] * inertia[b, 2, 1]
+            t2 = R[b, a, 0] * inertia[b, 0, 2] + R[b, a, 1] * inertia[b, 1, 2] + R[b, a, 2] * inertia[b, 2, 2]
             for c in range(3):
-                s = 0.0
-                for d in range(3):
-                    for e in range(3):
-                        s += R[b, a, d] * inertia[b, d, e] * R[b, c, e]
-                Iw[a, c] = s
+                Iw[a, c] = t0 * R[b, c, 0] + t1 * R[b, c, 1] + t2 * R[b, c, 2]
         for i in range(b + 1):
             rx = com[b, 0] - org[i, 0]
             ry = com[b, 1] - org[i, 1]
@@ -301,28 +300,42 @@ def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W):
     ok = _chol(M, L)
     if not ok:
         return False
-    # M⁻¹ column by column
-    col = S[:n]
+    # M⁻¹ = L⁻ᵀ L⁻¹: the lower triangular inverse T = L⁻¹ (in the scratch), then the symmetric
+    # product (n divisions instead of 2n² in n Cholesky solves)
+    T = S[6 * n + 36:6 * n + 36 + n * n].reshape((n, n))
     for j in range(n):
-        for i in range(n):
-            col[i] = 0.0
-        col[j] = 1.0
-        _chol_solve(L, col)
-        for i in range(n):
-            Minv[i, j] = col[i]
-    # gravity G = −Σ_b m_b Jv_bᵀ g
+        T[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, n):
+            s = 0.0
+            for k in range(j, i):
+                s += L[i, k] * T[k, j]
+            T[i, j] = -s / L[i, i]
     for i in range(n):
-        s = 0.0
-        zx, zy, zz = zax[i, 0], zax[i, 1], zax[i, 2]
-        for b in range(i, n):
-            rx = com[b, 0] - org[i, 0]
-            ry = com[b, 1] - org[i, 1]
-            rz = com[b, 2] - org[i, 2]
-            jx = zy * rz - zz * ry
-            jy = zz * rx - zx * rz
-            jz = zx * ry - zy * rx
-            s += mass[b] * (jx * g[0] + jy * g[1] + jz * g[2])
-        G[i] = -s
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(i, n):
+                s += T[k, i] * T[k, j]
+            Minv[i, j] = s
+            Minv[j, i] = s
+    # gravity G_i = −Σ_{b≥i} m_b (z_i × (c_b − o_i))·g = −z_i · (Σ_{b≥i} m_b (c_b − o_i)) × g, with
+    # suffix sums of m_b and m_b c_b
+    sm = 0.0
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    for i in range(n - 1, -1, -1):
+        mb = mass[i]
+        sm += mb
+        sx += mb * com[i, 0]
+        sy += mb * com[i, 1]
+        sz += mb * com[i, 2]
+        rx = sx - sm * org[i, 0]
+        ry = sy - sm * org[i, 1]
+        rz = sz - sm * org[i, 2]
+        cx = ry * g[2] - rz * g[1]
+        cy = rz * g[0] - rx * g[2]
+        cz = rx * g[1] - ry * g[0]
+        G[i] = -(zax[i, 0] * cx + zax[i, 1] * cy + zax[i, 2] * cz)
     # end-effector point, Jacobian
     f = fj - 1
     for a in range(3):
