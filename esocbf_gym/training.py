@@ -38,10 +38,11 @@ import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
+from esocbf_gym.agents.protocol import PolicyPredictor  # SB3 `predict`: PID and SB3 policies alike
 from esocbf_gym.io import atomic_write_json, atomic_write_text
 
 __all__ = [
@@ -80,13 +81,6 @@ CSV_FIELDS = (
     "cost_steps", "violation", "success", "interventions", "fallback_steps", "start_steps", "max_solve_time_s",
     "min_h_true", "final_distance", "terminated",
 )
-
-
-class PolicyPredictor(Protocol):
-    """What evaluation needs from a controller: SB3's ``predict`` (PID and SB3 policies alike)."""
-
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
 
 
 # ============================================================================ configuration
