@@ -19,7 +19,8 @@ Measured (after a warm-up episode):
 * the filter's parts, replayed on the recorded states of the episode (each call timed alone,
   interleaved with ``mj_step``): observer update (M⁻¹u at the measured q — a second mass
   matrix — and at the estimate), margin look-up, robot-model terms (M, M⁻¹, J M⁻¹, p, J, J̇v),
-  barrier + joint-limit rows, QP solve;
+  barrier + joint-limit rows, QP solve, and on the compiled path the step's two calls
+  (``fast_pre`` before env.step, ``fast_post`` after it);
 * optionally the batched filter (`esocbf_gym.batched`) per environment for N environments.
 
 Usage: ``esocbf-gym bench [--obstacles 10] [--solver piqp] [--episodes 2] [--json out.json]``
