@@ -44,9 +44,10 @@ passes, which is reported in info as `hold_expired`):
 
 * "pass" (default): u_nom passes (clipped) unfiltered; no guarantee until the phase ends, which
   is what the paper's Theorem 1 also offers (it assumes ĥ(x̂₀) > 0);
-* "hold": the arm is held at q(0) by a gravity-compensated PD,
-  u = G(ẑ1) − M(ẑ1)(K_p(q − q(0)) + K_d ẑ2), clipped to the box, with per-joint bandwidth
-  min(√hold_gain, ω/4) so the observer stays faster than the loop it feeds;
+* "hold": the arm is held at q(0) by a gravity-compensated PD that, once the observer has
+  converged (after 4/ω_min, ramped over the next 4/ω_min), also cancels the ESO's estimate of
+  the rest of Δd: u = G − M(K_p(q − q(0)) + K_d ẑ2 + s(ẑ3 + M⁻¹G)), clipped to the box, with
+  per-joint bandwidth min(√hold_gain, ω/4) so the observer stays faster than the loop it feeds;
 * "relaxed": the slack-relaxed QP from the first step (the best safe action while ĥ ≤ 0).
 
 `info["safety_filter"]["phase"]` is "start" or "active".
@@ -270,6 +271,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._table_cache: dict[bytes, MarginTable] = {}
         w_hold = np.minimum(math.sqrt(cfg.hold_gain), self.omega / 4.0)
         self._hold_kp, self._hold_kd = w_hold**2, 2.0 * w_hold
+        self._hold_t0 = 4.0 / float(np.min(self.omega))
 
         if cfg.observe_estimates:
             if not isinstance(env.observation_space, gym.spaces.Box):
@@ -521,8 +523,17 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _hold(self, terms: Any, q: np.ndarray, z2: np.ndarray) -> np.ndarray:
         # Critically damped PD per joint, its bandwidth kept 4x below the observer's so that
-        # the lag of ẑ2 cannot destabilise it; P acts on the measured q, D on ẑ2.
-        u = terms.G - terms.M @ (self._hold_kp * (q - self._q_hold) + self._hold_kd * z2)
+        # the lag of ẑ2 cannot destabilise it; P acts on the measured q, D on ẑ2. A PD of that
+        # bandwidth alone lets a constant disturbance push the arm away (measured: 77 mm of
+        # end-effector drift at ω = 150 under f_dis, 0.7 m at the paper's ω1), so once the
+        # observer has converged the ESO's estimate of the non-gravity part of Δd,
+        # r̂ = ẑ3 + M⁻¹G, is cancelled as well (ADRC): u = G − M(K_p e + K_d ẑ2 + s r̂), with s
+        # ramping 0 → 1 between 4/ω_min and 8/ω_min after the reset.
+        acc = self._hold_kp * (q - self._q_hold) + self._hold_kd * z2
+        s = min(max(self._k * self.dt / self._hold_t0 - 1.0, 0.0), 1.0)
+        if s > 0.0:
+            acc = acc + s * (self.observer.z_hat[2] + terms.Minv @ terms.G)
+        u = terms.G - terms.M @ acc
         return np.clip(u, -self.torque_limits, self.torque_limits)
 
     def _observation(self, obs: Any) -> Any:

@@ -245,3 +245,17 @@ def test_sound_yaml_matches_the_code_preset():
     from esocbf_gym.config import SOUND_PRESET
 
     assert SOUND == FilterConfig.from_dict(SOUND_PRESET)
+
+
+def test_hold_keeps_the_arm_in_place_under_the_disturbance():
+    env = _filtered(config=FilterConfig(omega=150.0, start="hold", max_hold_time=10.0))
+    _, info = env.reset(seed=0)
+    ps = []
+    for _ in range(1000):
+        _, _, term, _, info = env.step(np.zeros(7))
+        assert not term, info.get("reflex")
+        assert info["safety_filter"]["qp_status"] == "hold"
+        ps.append(info["ee_pos_true"])
+    drift = np.linalg.norm(np.array(ps) - ps[0], axis=1)
+    assert drift.max() < 0.01  # measured 6.6 mm (77 mm without the ESO disturbance compensation)
+    assert drift[-1] < 1e-3
