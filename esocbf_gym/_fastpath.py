@@ -67,12 +67,25 @@ class FastStep:
         self.n, self.K, self.R = n, K, R
         shapes = kn.arena_shapes(n, K, R)
         self.off = kn.offsets(shapes, kn.ARENA_FIELDS)
-        self.X = np.zeros(int(self.off[-1]))
-        self.V = kn.views(self.X, shapes, kn.ARENA_FIELDS, self.off)
         cshapes = kn.const_shapes(n)
         self.coff = kn.offsets(cshapes, kn.CONST_FIELDS)
-        self.offs = np.concatenate((self.off, self.coff))
-        self.Cst = np.zeros(int(self.coff[-1]))
+        # one float64 block S = [chain params | constants | arena | observer vector | observer
+        # matrix], so that the step's compiled call takes 6 arrays instead of 10 (≈ 0.1 µs each
+        # to pass); its layout goes at the end of offs (kernels.fast_step)
+        F = kn.compress_step_matrix(filt.observer._F, n)
+        sizes = (self.chain.params.size, int(self.coff[-1]), int(self.off[-1]), 6 * n, F.size)
+        starts = np.concatenate(([0], np.cumsum(sizes)))
+        self.S = np.zeros(int(starts[-1]))
+        self.P = self.S[starts[0]:starts[1]]
+        self.P[:] = self.chain.params
+        self.Cst = self.S[starts[1]:starts[2]]
+        self.X = self.S[starts[2]:starts[3]]
+        filt.observer.use_buffer(self.S[starts[3]:starts[4]])
+        self.F = self.S[starts[4]:starts[5]].reshape(F.shape)
+        self.F[:] = F
+        layout = [starts[0], starts[1], starts[2], starts[3], starts[4], starts[5], F.shape[0], F.shape[1]]
+        self.offs = np.concatenate((self.off, self.coff, np.asarray(layout, dtype=np.int64)))
+        self.V = kn.views(self.X, shapes, kn.ARENA_FIELDS, self.off)
         C = kn.views(self.Cst, cshapes, kn.CONST_FIELDS, self.coff)
         cfg = filt.config
         C["ca"][:] = filt._beta1_omega
@@ -101,13 +114,12 @@ class FastStep:
         self.peso = getattr(obs, "delay_steps", 0) > 0
         self.hist = obs._hist if self.peso else self.nohist  # the PESO's history buffer (never replaced)
         self.lo, self.hi = C["lb"], C["ub"]
-        self.P = self.chain.params
         self.obs = obs
         self.qp = filt.qp
         self.report_timing = cfg.report_timing
         self.observe_estimates = cfg.observe_estimates
         self.dt = filt.dt
-        self.pre, self.post = kn.fast_pre, kn.fast_post
+        self.run = kn.fast_step
         self.u, self.meas = V["u"], V["meas"]
         self.start_hold = cfg.start == "hold"
         # the spec's q_from_obs is obs[..., joint_position_slice]: read the slice directly
@@ -135,33 +147,35 @@ class FastStep:
         self.kn.pre_kernel(self.P, self.X, self.Cst, self.offs, self.obs._buf.copy(), self.nohist, 0, self.mtab, 0)
         self.kn.qp_step(self.X, self.Cst, self.offs, self.n)
         buf = self.obs._buf.copy()
-        self.kn.obs_step(self.obs._F, buf, self.X, self.offs, self.P, self.nohist, 0, 0)
+        self.kn.obs_step(self.F, buf, self.X, self.offs, self.P, self.nohist, 0, 0)
         self.X[:] = 0.0
 
     # ------------------------------------------------------------------ the step
     def step(self, filt: Any, action: Any):
-        """One filter step in two compiled calls (``fast_pre`` before env.step, ``fast_post``
-        after); None hands the step to the filter's Python path (invalid action with
-        on_invalid_action="safe", M(ẑ1) not positive definite), before anything was changed."""
+        """One filter step: one compiled call (`_kernels.fast_step`: checks, rows, QP and the
+        observer period), env.step, the measurement's check; None hands the step to the filter's
+        Python path (invalid action with on_invalid_action="safe", M(ẑ1) not positive definite),
+        before anything was changed."""
         obs = self.obs
         k = filt._k
-        q_k = filt._q_k
         if type(action) is not np.ndarray or action.dtype is not _F64:
             action = filt._check_action(action)
             if action is None:
                 return None
         active = 0 if filt._phase == "start" else 1
+        ptr = obs._ptr if self.peso else 0
         try:
-            r, gamma, solve_time = self.pre(self.P, self.X, self.Cst, self.offs, obs._buf, self.hist,
-                                            obs._ptr if self.peso else 0, self.mtab, k, q_k, action, active)
+            r, gamma, solve_time, p, dmax = self.run(self.S, self.offs, self.mtab, self.hist, filt._q_k, action, k,
+                                                     ptr, active, self.mode)
         except TypeError:  # an array of another layout / shape: the checked copy
             u_nom = filt._check_action(action)
             if u_nom is None:
                 return None
             action = np.ascontiguousarray(u_nom)
-            r, gamma, solve_time = self.pre(self.P, self.X, self.Cst, self.offs, obs._buf, self.hist,
-                                            obs._ptr if self.peso else 0, self.mtab, k, np.ascontiguousarray(q_k),
-                                            action, active)
+            if filt._q_k is None:
+                raise
+            r, gamma, solve_time, p, dmax = self.run(self.S, self.offs, self.mtab, self.hist,
+                                                     np.ascontiguousarray(filt._q_k), action, k, ptr, active, self.mode)
         if r >= 16:
             filt._phase = "active"
             if r >= 48:
@@ -177,31 +191,26 @@ class FastStep:
                 return None
             solve_time += status[1]
             status = status[0]
-        u_out = self.u.copy()
-        o, reward, terminated, truncated, info = filt.env.step(u_out)
-        if self.q_slice is not None and type(o) is np.ndarray and o.dtype is _F64 and o.ndim == 1:
-            q_next = o[self.q_slice]
-        else:
-            q_next = np.ascontiguousarray(filt._extract_q(o))
-        hist = self.hist
-        p, dmax = self.post(obs._F, obs._buf, self.X, self.offs, self.P, hist, obs._ptr if self.peso else 0,
-                            self.mode, q_next)
+            # u was chosen here: the observer period the compiled call skipped
+            p = self.kn.obs_step(self.F, obs._buf, self.X, self.offs, self.P, self.hist, ptr, self.mode)
+            dmax = self.V["mvals"][3]
         if p < 0:
-            if p == -2:  # q_next is not n finite values: the filter's check raises with its message
-                q_next = np.ascontiguousarray(filt._extract_q(o))
-                p, dmax = self.post(obs._F, obs._buf, self.X, self.offs, self.P, hist,
-                                    obs._ptr if self.peso else 0, self.mode, q_next)
-            if p < 0:
-                raise np.linalg.LinAlgError("M(q) is not positive definite at the measurement")
+            raise np.linalg.LinAlgError("M(q) is not positive definite at the measurement")
         if self.peso:
             obs._ptr = p
             np.copyto(obs._zp, self.meas)
         obs.k += 1
+        u_out = self.u.copy()  # env.step and info share it
+        o, reward, terminated, truncated, info = filt.env.step(u_out)
+        q_next = o[self.q_slice] if (self.q_slice is not None and type(o) is np.ndarray and o.ndim == 1
+                                     and o.dtype is _F64) else None
+        if q_next is None or not math.isfinite(q_next.dot(q_next)):  # the filter's check: shape, finiteness
+            q_next = filt._extract_q(o)
         filt._q_k = q_next
         filt._k = k = k + 1
         info["safety_filter"] = {
             "u_nom": action.copy(),
-            "u_safe": u_out.copy(),
+            "u_safe": u_out,
             "intervened": dmax > 1e-9,
             "h_hat": self.h.copy(),
             "psi1": self.psi1.copy(),
@@ -276,10 +285,10 @@ def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
         st["A"], st["b"] = V["A"].copy(), V["b"].copy()
 
     def observer_measured() -> None:
-        kn.obs_step(obs._F, scratch, X, fs.offs, fs.P, hist, 0, 0)
+        kn.obs_step(fs.F, scratch, X, fs.offs, fs.P, hist, 0, 0)
 
     def observer_estimate() -> None:
-        kn.obs_step(obs._F, scratch, X, fs.offs, fs.P, hist, 0, 2)
+        kn.obs_step(fs.F, scratch, X, fs.offs, fs.P, hist, 0, 2)
 
     def bound() -> None:
         kn.margin_at(fs.mtab, st["k"], mv)
@@ -302,17 +311,13 @@ def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
         if s == 9:
             fs.qp.solve(V["u_nom"], fs.A, fs.b, brake=V["brake"])
 
-    def step_pre() -> None:
-        s = kn.fast_pre(fs.P, X, fs.Cst, fs.offs, obs._buf, hist, 0, fs.mtab, st["k"], st["q"], st["u_nom"], 1)[0]
+    def step_call() -> None:
+        s = kn.fast_step(fs.S, fs.offs, fs.mtab, hist, st["q"], st["u_nom"], st["k"], 0, 1, fs.mode)[0]
         if s & 15 == 9:
             fs.qp.solve(V["u_nom"], fs.A, fs.b, brake=V["brake"])
 
-    def step_post() -> None:
-        kn.fast_post(obs._F, scratch, X, fs.offs, fs.P, hist, 0, fs.mode, st["q"])
-
     return {
-        "order": ["observer_measured", "observer_estimate", "bound", "model", "rows", "pre", "qp", "step_pre",
-                  "step_post"],
+        "order": ["observer_measured", "observer_estimate", "bound", "model", "rows", "pre", "qp", "step_call"],
         "labels": {
             "observer_measured": "observer update, M⁻¹u at measured q (2nd mass matrix)",
             "observer_estimate": "observer update, M⁻¹u from the factor at ẑ1",
@@ -321,10 +326,8 @@ def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
             "rows": "barrier + joint-limit rows",
             "pre": "fused call: innovation + margin + model + rows + brake",
             "qp": "QP solve",
-            "step_pre": "the step's 1st call (fast_pre): checks + fused call + start phase + QP",
-            "step_post": "the step's 2nd call (fast_post): q check + observer update",
+            "step_call": "the step's one compiled call (fast_step): checks + fused call + QP + observer",
         },
         "load": load, "observer_measured": observer_measured, "observer_estimate": observer_estimate,
-        "bound": bound, "model": model, "rows": rows, "pre": pre, "qp": qp, "step_pre": step_pre,
-        "step_post": step_post,
+        "bound": bound, "model": model, "rows": rows, "pre": pre, "qp": qp, "step_call": step_call,
     }

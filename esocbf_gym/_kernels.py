@@ -44,11 +44,34 @@ from llvmlite import ir
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-_JIT = dict(cache=True, fastmath=False, boundscheck=False, nogil=True)
+_JIT = dict(cache=True, fastmath={"contract", "reassoc", "nsz"}, boundscheck=False, nogil=True)
 
 # status codes of qp_kernel
 QP_UNCONSTRAINED, QP_FAST, QP_OPTIMAL, QP_DEFER = 0, 1, 2, 9
 STATUS_NAMES = {QP_UNCONSTRAINED: "unconstrained", QP_FAST: "fast_path", QP_OPTIMAL: "optimal"}
+
+
+@intrinsic
+def _ptr_at(typingctx, arr_t, o_t):
+    """Pointer to arr[o] (float64, C-contiguous 1-D): the base of a carray view."""
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(sig.args[0])(context, builder, args[0])
+        return builder.gep(ary.data, [args[1]])
+
+    return nb.types.CPointer(nb.float64)(arr_t, o_t), codegen
+
+
+# Views of a flat buffer. ``arr[a:b].reshape(shape)`` costs ≈ 25 ns in compiled code (a runtime
+# stride check and a fresh array struct; ≈ 45 ns through a non-inlined helper), and a step makes
+# ~60 of them; a carray on the buffer's pointer costs nothing. The caller guarantees the range.
+@nb.njit(inline="always")
+def _w2(buf, o, r, c):
+    return nb.carray(_ptr_at(buf, o), (r, c))
+
+
+@nb.njit(inline="always")
+def _w3(buf, o, a, b, c):
+    return nb.carray(_ptr_at(buf, o), (a, b, c))
 
 
 # ============================================================================================
@@ -132,16 +155,16 @@ class ChainOut:
         self.work = np.zeros(work_size(n))
 
 
-@nb.njit(**_JIT)
+@nb.njit(inline="always", **_JIT)
 def _unpack(P):
     n = int(P[0])
     o = 2
-    rot = P[o:o + 9 * n].reshape((n, 3, 3)); o += 9 * n
-    trans = P[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    axes = P[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    rot = _w3(P, o, n, 3, 3); o += 9 * n
+    trans = _w2(P, o, n, 3); o += 3 * n
+    axes = _w2(P, o, n, 3); o += 3 * n
     mass = P[o:o + n]; o += n
-    lever = P[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    inertia = P[o:o + 9 * n].reshape((n, 3, 3)); o += 9 * n
+    lever = _w2(P, o, n, 3); o += 3 * n
+    inertia = _w3(P, o, n, 3, 3); o += 9 * n
     arm = P[o:o + n]; o += n
     g = P[o:o + 3]; o += 3
     ftr = P[o:o + 3]
@@ -151,9 +174,9 @@ def _unpack(P):
 @nb.njit(**_JIT)
 def _fk(n, rot, trans, axes, lever, q, R, org, zax, com, S):
     """World rotations R (n,3,3), joint origins org (n,3), world axes zax (n,3), COMs com (n,3)."""
-    Rp = S[:9].reshape((3, 3))
+    Rp = _w2(S, 0, 3, 3)
     pp = S[9:12]
-    T = S[12:21].reshape((3, 3))
+    T = _w2(S, 12, 3, 3)
     for a in range(3):
         pp[a] = 0.0
         for b in range(3):
@@ -200,41 +223,65 @@ def _fk(n, rot, trans, axes, lever, q, R, org, zax, com, S):
 
 @nb.njit(**_JIT)
 def _mass(n, mass, inertia, arm, R, org, zax, com, M, S):
-    """M = Σ_b m_b Jv_bᵀ Jv_b + Jw_bᵀ I_b,world Jw_b + diag(armature)."""
-    for i in range(n):
-        for j in range(n):
-            M[i, j] = 0.0
-    Iw = S[:9].reshape((3, 3))
-    Jv = S[9:9 + 3 * n].reshape((n, 3))
-    Iz = S[9 + 3 * n:9 + 6 * n].reshape((n, 3))
-    for b in range(n):
-        mb = mass[b]
-        # world inertia about the COM: R I Rᵀ
-        for a in range(3):
-            t0 = R[b, a, 0] * inertia[b, 0, 0] + R[b, a, 1] * inertia[b, 1, 0] + R[b, a, 2] * inertia[b, 2, 0]
-            t1 = R[b, a, 0] * inertia[b, 0, 1] + R[b, a, 1] * inertia[b, 1, 1] + R[b, a, 2] * inertia[b, 2, 1]
-            t2 = R[b, a, 0] * inertia[b, 0, 2] + R[b, a, 1] * inertia[b, 1, 2] + R[b, a, 2] * inertia[b, 2, 2]
-            for c in range(3):
-                Iw[a, c] = t0 * R[b, c, 0] + t1 * R[b, c, 1] + t2 * R[b, c, 2]
-        for i in range(b + 1):
-            rx = com[b, 0] - org[i, 0]
-            ry = com[b, 1] - org[i, 1]
-            rz = com[b, 2] - org[i, 2]
-            zx, zy, zz = zax[i, 0], zax[i, 1], zax[i, 2]
-            Jv[i, 0] = zy * rz - zz * ry
-            Jv[i, 1] = zz * rx - zx * rz
-            Jv[i, 2] = zx * ry - zy * rx
-            for a in range(3):
-                Iz[i, a] = Iw[a, 0] * zx + Iw[a, 1] * zy + Iw[a, 2] * zz
-        for i in range(b + 1):
-            for j in range(i + 1):
-                s = mb * (Jv[i, 0] * Jv[j, 0] + Jv[i, 1] * Jv[j, 1] + Jv[i, 2] * Jv[j, 2])
-                s += zax[i, 0] * Iz[j, 0] + zax[i, 1] * Iz[j, 1] + zax[i, 2] * Iz[j, 2]
-                M[i, j] += s
-    for i in range(n):
+    """M(q) + diag(armature) by the composite-rigid-body algorithm, in world coordinates about the
+    world origin O, where spatial inertias simply add: for i = n−1 … 0 the composite of bodies
+    ≥ i is (m, h = Σ m c, I_O = Σ R I Rᵀ + m(|c|² 1 − c cᵀ)); joint i's unit twist at O is
+    (z_i, v_i = o_i × z_i), its momentum p = m v_i + z_i × h, L = h × v_i + I_O z_i, and
+    M_ij = z_j·L + v_j·p for j ≤ i. O(n²) (the previous Σ_b Jᵀ I J form was O(n³))."""
+    V = _w2(S, 0, n, 3)
+    for j in range(n):
+        ox, oy, oz = org[j, 0], org[j, 1], org[j, 2]
+        zx, zy, zz = zax[j, 0], zax[j, 1], zax[j, 2]
+        V[j, 0] = oy * zz - oz * zy
+        V[j, 1] = oz * zx - ox * zz
+        V[j, 2] = ox * zy - oy * zx
+    mc = 0.0
+    hx = 0.0
+    hy = 0.0
+    hz = 0.0
+    I00 = 0.0
+    I01 = 0.0
+    I02 = 0.0
+    I11 = 0.0
+    I12 = 0.0
+    I22 = 0.0
+    for i in range(n - 1, -1, -1):
+        mb = mass[i]
+        # R I Rᵀ (symmetric): T = R I, then the upper triangle of T Rᵀ
+        t00 = R[i, 0, 0] * inertia[i, 0, 0] + R[i, 0, 1] * inertia[i, 1, 0] + R[i, 0, 2] * inertia[i, 2, 0]
+        t01 = R[i, 0, 0] * inertia[i, 0, 1] + R[i, 0, 1] * inertia[i, 1, 1] + R[i, 0, 2] * inertia[i, 2, 1]
+        t02 = R[i, 0, 0] * inertia[i, 0, 2] + R[i, 0, 1] * inertia[i, 1, 2] + R[i, 0, 2] * inertia[i, 2, 2]
+        t10 = R[i, 1, 0] * inertia[i, 0, 0] + R[i, 1, 1] * inertia[i, 1, 0] + R[i, 1, 2] * inertia[i, 2, 0]
+        t11 = R[i, 1, 0] * inertia[i, 0, 1] + R[i, 1, 1] * inertia[i, 1, 1] + R[i, 1, 2] * inertia[i, 2, 1]
+        t12 = R[i, 1, 0] * inertia[i, 0, 2] + R[i, 1, 1] * inertia[i, 1, 2] + R[i, 1, 2] * inertia[i, 2, 2]
+        t20 = R[i, 2, 0] * inertia[i, 0, 0] + R[i, 2, 1] * inertia[i, 1, 0] + R[i, 2, 2] * inertia[i, 2, 0]
+        t21 = R[i, 2, 0] * inertia[i, 0, 1] + R[i, 2, 1] * inertia[i, 1, 1] + R[i, 2, 2] * inertia[i, 2, 1]
+        t22 = R[i, 2, 0] * inertia[i, 0, 2] + R[i, 2, 1] * inertia[i, 1, 2] + R[i, 2, 2] * inertia[i, 2, 2]
+        cx, cy, cz = com[i, 0], com[i, 1], com[i, 2]
+        cc = cx * cx + cy * cy + cz * cz
+        I00 += t00 * R[i, 0, 0] + t01 * R[i, 0, 1] + t02 * R[i, 0, 2] + mb * (cc - cx * cx)
+        I01 += t00 * R[i, 1, 0] + t01 * R[i, 1, 1] + t02 * R[i, 1, 2] - mb * cx * cy
+        I02 += t00 * R[i, 2, 0] + t01 * R[i, 2, 1] + t02 * R[i, 2, 2] - mb * cx * cz
+        I11 += t10 * R[i, 1, 0] + t11 * R[i, 1, 1] + t12 * R[i, 1, 2] + mb * (cc - cy * cy)
+        I12 += t10 * R[i, 2, 0] + t11 * R[i, 2, 1] + t12 * R[i, 2, 2] - mb * cy * cz
+        I22 += t20 * R[i, 2, 0] + t21 * R[i, 2, 1] + t22 * R[i, 2, 2] + mb * (cc - cz * cz)
+        mc += mb
+        hx += mb * cx
+        hy += mb * cy
+        hz += mb * cz
+        zx, zy, zz = zax[i, 0], zax[i, 1], zax[i, 2]
+        vx, vy, vz = V[i, 0], V[i, 1], V[i, 2]
+        px = mc * vx + (zy * hz - zz * hy)
+        py = mc * vy + (zz * hx - zx * hz)
+        pz = mc * vz + (zx * hy - zy * hx)
+        lx = (hy * vz - hz * vy) + I00 * zx + I01 * zy + I02 * zz
+        ly = (hz * vx - hx * vz) + I01 * zx + I11 * zy + I12 * zz
+        lz = (hx * vy - hy * vx) + I02 * zx + I12 * zy + I22 * zz
+        for j in range(i + 1):
+            mij = zax[j, 0] * lx + zax[j, 1] * ly + zax[j, 2] * lz + V[j, 0] * px + V[j, 1] * py + V[j, 2] * pz
+            M[i, j] = mij
+            M[j, i] = mij
         M[i, i] += arm[i]
-        for j in range(i):
-            M[j, i] = M[i, j]
 
 
 @nb.njit(**_JIT)
@@ -275,16 +322,16 @@ def _chol_solve(L, x):
         x[i] = s / L[i, i]
 
 
-@nb.njit(**_JIT)
+@nb.njit(inline="always", **_JIT)
 def _work_views(W, n):
-    R = W[:9 * n].reshape((n, 3, 3))
-    org = W[9 * n:12 * n].reshape((n, 3))
-    zax = W[12 * n:15 * n].reshape((n, 3))
-    com = W[15 * n:18 * n].reshape((n, 3))
+    R = _w3(W, 0, n, 3, 3)
+    org = _w2(W, 9 * n, n, 3)
+    zax = _w2(W, 12 * n, n, 3)
+    com = _w2(W, 15 * n, n, 3)
     return R, org, zax, com
 
 
-@nb.njit(**_JIT)
+@nb.njit(inline="always", **_JIT)
 def _scratch(W, n):
     return W[18 * n + 2 * n * n:]
 
@@ -302,7 +349,7 @@ def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W):
         return False
     # M⁻¹ = L⁻ᵀ L⁻¹: the lower triangular inverse T = L⁻¹ (in the scratch), then the symmetric
     # product (n divisions instead of 2n² in n Cholesky solves)
-    T = S[6 * n + 36:6 * n + 36 + n * n].reshape((n, n))
+    T = _w2(S, 6 * n + 36, n, n)
     for j in range(n):
         T[j, j] = 1.0 / L[j, j]
         for i in range(j + 1, n):
@@ -412,8 +459,8 @@ def chain_minv_u(P, q, u, out, W):
     """out ← M(q)⁻¹ u (a second mass matrix, for the ESO's input term at the measurement)."""
     n, fj, rot, trans, axes, mass, lever, inertia, arm, g, ftr = _unpack(P)
     R, org, zax, com = _work_views(W, n)
-    M = W[18 * n:18 * n + n * n].reshape((n, n))
-    L = W[18 * n + n * n:18 * n + 2 * n * n].reshape((n, n))
+    M = _w2(W, 18 * n, n, n)
+    L = _w2(W, 18 * n + n * n, n, n)
     S = _scratch(W, n)
     _fk(n, rot, trans, axes, lever, q, R, org, zax, com, S)
     _mass(n, mass, inertia, arm, R, org, zax, com, M, S)
@@ -940,16 +987,44 @@ def observer_kernel(F, buf, nxt, meas, u, minv_u, mode, P, W, hist, ptr, Lf):
         if not chain_minv_u(P, meas, u, w, W):
             return -1
     m3, m6 = F.shape
-    for r in range(m3):
-        s = 0.0
-        for c in range(m6):
-            s += F[r, c] * buf[c]
-        nxt[r] = s
+    if m6 == 6:
+        # per-joint form (compress_step_matrix): row r = (state a, joint i) reads the six
+        # entries of joint i, F[r, c] multiplying buf[c n + i]
+        for r in range(m3):
+            i = r % n
+            s = 0.0
+            for c in range(6):
+                s += F[r, c] * buf[c * n + i]
+            nxt[r] = s
+    else:
+        for r in range(m3):
+            s = 0.0
+            for c in range(m6):
+                s += F[r, c] * buf[c]
+            nxt[r] = s
     for r in range(m3):
         buf[r] = nxt[r]
     for i in range(n):
         buf[4 * n + i] = buf[3 * n + i]
     return ptr
+
+
+def compress_step_matrix(F: np.ndarray, n: int) -> np.ndarray:
+    """The (3n, 6n) one-period matrix of `ESO` as (3n, 6) when it is joint-wise decoupled (every
+    gain per joint, as eq. 11 is): row a n + i keeps the entries of columns c n + i. A dense F (any
+    entry coupling two joints) is returned unchanged; observer_kernel takes either (for n = 1
+    both forms are the same array)."""
+    F = np.asarray(F, dtype=np.float64)
+    m3, m6 = F.shape
+    if n == 1 or m3 != 3 * n or m6 != 6 * n:
+        return np.ascontiguousarray(F)
+    idx = (np.arange(6)[None, :] * n + (np.arange(m3) % n)[:, None])
+    Fc = np.take_along_axis(F, idx, axis=1)
+    rest = F.copy()
+    np.put_along_axis(rest, idx, 0.0, axis=1)
+    if np.any(rest != 0.0):
+        return np.ascontiguousarray(F)
+    return np.ascontiguousarray(Fc)
 
 
 # ============================================================================================
@@ -990,14 +1065,14 @@ def views(buf: np.ndarray, shapes, names, off) -> dict[str, np.ndarray]:
     return {name: buf[off[i]:off[i + 1]].reshape(shapes[name]) for i, name in enumerate(names)}
 
 
-@nb.njit(**_JIT)
+@nb.njit(inline="always", **_JIT)
 def _v1(X, off, i):
     return X[off[i]:off[i + 1]]
 
 
-@nb.njit(**_JIT)
+@nb.njit(inline="always", **_JIT)
 def _v2(X, off, i, r, c):
-    return X[off[i]:off[i + 1]].reshape((r, c))
+    return _w2(X, off[i], r, c)
 
 
 @nb.njit(**_JIT)
@@ -1254,19 +1329,30 @@ def fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, q, u_nom, active):
     return code + st, m, _now(ts) - t0
 
 
-@nb.njit(nb.types.Tuple((nb.int64, nb.float64))(_A2, _A1, _A1, nb.int64[::1], _A1, _A2, nb.int64, nb.int64, _A1),
-         **_JIT)
-def fast_post(F, zbuf, X, offs, P, hist, ptr, mode, q_next):
-    """After env.step: if q_next is n finite values (else (−2, 0): nothing done), obs_step with
-    the arena's q_k and u. Returns (its ring pointer or −1, max_i |u_i − u_nom,i|)."""
-    n = int(P[0])
-    if q_next.shape[0] != n:
-        return -2, 0.0
-    for i in range(n):
-        if not math.isfinite(q_next[i]):
-            return -2, 0.0
-    p = obs_step(F, zbuf, X, offs, P, hist, ptr, mode)
-    return p, _v1(X, offs[:NA], 23)[3]
+@nb.njit(nb.types.Tuple((nb.int64, nb.float64, nb.float64, nb.int64, nb.float64))(
+    _A1, nb.int64[::1], _A2, _A2, _A1, _A1, nb.int64, nb.int64, nb.int64, nb.int64), **_JIT)
+def fast_step(S, offs, mtab, hist, q, u_nom, k, ptr, active, mode):
+    """The whole per-step computation in one call: `fast_pre`, then — when it chose u itself
+    (codes 0, 1, 2, 10) — the observer period with (q_k, u_k) (`obs_step`; eq. 11 / 22 only need
+    the measurement q_k the action was chosen on, not the next one).
+
+    S holds [chain params | constants | arena | observer vector | observer matrix]; the last 8
+    entries of offs are the six block starts and the matrix's shape (_fastpath.FastStep).
+    Returns (code, m(t_k), solve seconds, the observer's ring pointer (−1: M(q_k) not positive
+    definite; −3: not run, the caller chooses u and then calls obs_step), max_i |u_i − u_nom,i|).
+    """
+    t = offs.shape[0] - 8
+    P = S[offs[t]:offs[t + 1]]
+    Cst = S[offs[t + 1]:offs[t + 2]]
+    X = S[offs[t + 2]:offs[t + 3]]
+    zbuf = S[offs[t + 3]:offs[t + 4]]
+    F = _w2(S, offs[t + 4], offs[t + 6], offs[t + 7])
+    code, m, st = fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, q, u_nom, active)
+    low = code & 15
+    if low < 3 or low == PRE_PASS:
+        p = obs_step(F, zbuf, X, offs, P, hist, ptr, mode)
+        return code, m, st, p, _v1(X, offs[:NA], 23)[3]
+    return code, m, st, -3, 0.0
 
 
 # ============================================================================================

@@ -231,19 +231,32 @@ class ESO:
         self._F = _stacked_step_matrix(self.Phi, self.Gamma_q, self.Gamma_r, self.Gamma_w, dt)
 
         n_ = self.n
-        # [ẑ1 ẑ2 ẑ3 | q_k | q_{k-1} | w]: the state is the head of the stacked input of the product
-        self._buf = np.zeros(6 * n_)
         self._next = np.zeros(3 * n_)
-        self._state = self._buf[: 3 * n_]
-        self._z = self._state.reshape(3, n_)
-        self._qslot = self._buf[3 * n_ : 4 * n_]
-        self._qprev = self._buf[4 * n_ : 5 * n_]
-        self._wslot = self._buf[5 * n_ :]
-        self._ro = self._z.view()
-        self._ro.flags.writeable = False
+        self.use_buffer(np.zeros(6 * n_))
         self._z0 = np.zeros((3, n_))
         self._shape = (n_,)
         self.k: int = 0  # number of updates since reset
+
+    def use_buffer(self, buf: FloatArray) -> None:
+        """Keep the observer's working vector [ẑ1 ẑ2 ẑ3 | q_k | q_{k-1} | w] (6n floats) in ``buf``
+        (C-contiguous float64, written in place from then on), e.g. inside a caller's arena so
+        that compiled code reaches it without one more argument. The current content is copied."""
+        n_ = self.n
+        if not (isinstance(buf, np.ndarray) and buf.dtype == np.float64 and buf.shape == (6 * n_,)
+                and buf.flags.c_contiguous and buf.flags.writeable):
+            raise ValueError(f"buf: expected a writeable C-contiguous float64 array of shape ({6 * n_},)")
+        old = getattr(self, "_buf", None)
+        if old is not None and old is not buf:
+            np.copyto(buf, old)
+        # the state is the head of the stacked input of the one-period product
+        self._buf = buf
+        self._state = buf[: 3 * n_]
+        self._z = self._state.reshape(3, n_)
+        self._qslot = buf[3 * n_ : 4 * n_]
+        self._qprev = buf[4 * n_ : 5 * n_]
+        self._wslot = buf[5 * n_ :]
+        self._ro = self._z.view()
+        self._ro.flags.writeable = False
 
     # ------------------------------------------------------------------------------- state
     @property
