@@ -152,30 +152,30 @@ class FastStep:
 
     # ------------------------------------------------------------------ the step
     def step(self, filt: Any, action: Any):
-        """One filter step: one compiled call (`_kernels.fast_step`: checks, rows, QP and the
-        observer period), env.step, the measurement's check; None hands the step to the filter's
-        Python path (invalid action with on_invalid_action="safe", M(ẑ1) not positive definite),
-        before anything was changed."""
+        """One filter step: one compiled call (`_kernels.fast_step`: the checks of q_k and the
+        action, rows, QP and the observer period), env.step, the next measurement's copy (checked
+        at the next step, as on the Python path); None hands the step to the filter's Python
+        path (invalid action with on_invalid_action="safe", M(ẑ1) not positive definite) before
+        anything was changed."""
         obs = self.obs
         k = filt._k
         if type(action) is not np.ndarray or action.dtype is not _F64:
             action = filt._check_action(action)
             if action is None:
                 return None
-        active = 0 if filt._phase == "start" else 1
         ptr = obs._ptr if self.peso else 0
         try:
             r, gamma, solve_time, p, dmax = self.run(self.S, self.offs, self.mtab, self.hist, filt._q_k, action, k,
-                                                     ptr, active, self.mode)
-        except TypeError:  # an array of another layout / shape: the checked copy
+                                                     ptr, 0 if filt._phase == "start" else 1, self.mode)
+        except TypeError:  # an array of another layout / shape: the checked copies
+            filt._check_q(np.asarray(filt._q_k, dtype=float))
             u_nom = filt._check_action(action)
             if u_nom is None:
                 return None
             action = np.ascontiguousarray(u_nom)
-            if filt._q_k is None:
-                raise
             r, gamma, solve_time, p, dmax = self.run(self.S, self.offs, self.mtab, self.hist,
-                                                     np.ascontiguousarray(filt._q_k), action, k, ptr, active, self.mode)
+                                                     np.ascontiguousarray(filt._q_k, dtype=float), action, k, ptr,
+                                                     0 if filt._phase == "start" else 1, self.mode)
         if r >= 16:
             filt._phase = "active"
             if r >= 48:
@@ -202,11 +202,11 @@ class FastStep:
         obs.k += 1
         u_out = self.u.copy()  # env.step and info share it
         o, reward, terminated, truncated, info = filt.env.step(u_out)
-        q_next = o[self.q_slice] if (self.q_slice is not None and type(o) is np.ndarray and o.ndim == 1
-                                     and o.dtype is _F64) else None
-        if q_next is None or not math.isfinite(q_next.dot(q_next)):  # the filter's check: shape, finiteness
-            q_next = filt._extract_q(o)
-        filt._q_k = q_next
+        qs = self.q_slice
+        if qs is not None and type(o) is np.ndarray and o.dtype is _F64 and o.ndim == 1:
+            filt._q_k = o[qs].copy()
+        else:
+            filt._q_k = filt._raw_q(o)
         filt._k = k = k + 1
         info["safety_filter"] = {
             "u_nom": action.copy(),
@@ -229,7 +229,9 @@ class FastStep:
     def _rare(self, filt: Any, r: int, u_nom: np.ndarray):
         """fast_pre codes other than a QP status or "pass": (status, extra solve time) or None."""
         kn = self.kn
-        if r == kn.PRE_NOT_PD or r == kn.PRE_BAD_ACTION:
+        if r == kn.PRE_BAD_Q:
+            filt._check_q(filt._q_k)  # raises, naming the joints
+        if r == kn.PRE_NOT_PD or r == kn.PRE_BAD_ACTION or r == kn.PRE_BAD_Q:
             # M(ẑ1) not positive definite, or an action that is not n finite values: the Python
             # path reports it (its own check raises or, with on_invalid_action="safe", brakes)
             return None
@@ -245,14 +247,6 @@ class FastStep:
         res = self.qp.solve(self.V["u_nom"], self.A, self.b, brake=self.V["brake"])
         np.copyto(self.u, res.u)
         return res.status, time.perf_counter() - t0
-
-def finite_vector(x: Any, n: int) -> np.ndarray | None:
-    """x as an (n,) float64 array if it is one and finite (cheap test), else None."""
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):
-        if math.isfinite(float(x.dot(x))):
-            return x
-    return None
-
 
 def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
     """esocbf_gym.bench: the compiled path's parts, each one call as the step makes it."""

@@ -1268,7 +1268,7 @@ else:  # pragma: no cover - platforms without clock_gettime: the caller times th
 
 
 # fast_pre codes (low 4 bits; bit 4 = left the start phase at this step, bit 5 = ... by max_hold_time)
-PRE_PASS, PRE_HOLD, PRE_NOT_PD, PRE_BAD_ACTION, PRE_QP_NEEDED = 10, 11, 12, 13, 14
+PRE_PASS, PRE_HOLD, PRE_NOT_PD, PRE_BAD_ACTION, PRE_QP_NEEDED, PRE_BAD_Q = 10, 11, 12, 13, 14, 15
 
 
 _A1 = nb.float64[::1]
@@ -1278,14 +1278,19 @@ _A2 = nb.float64[:, ::1]
 @nb.njit(nb.types.Tuple((nb.int64, nb.float64, nb.float64))(
     _A1, _A1, _A1, nb.int64[::1], _A1, _A2, nb.int64, _A2, nb.int64, _A1, _A1, nb.int64), **_JIT)
 def fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, q, u_nom, active):
-    """One filter step up to env.step: copies q_k and u_nom into the arena (13 if u_nom is not
-    n finite values, nothing written), pre_kernel (12: M(ẑ1) not positive definite), the start
+    """One filter step up to env.step: copies q_k and u_nom into the arena (15 if q_k, 13 if
+    u_nom is not n finite values, nothing written), pre_kernel (12: M(ẑ1) not positive definite), the start
     phase's exit test (+16 when the phase ends at this step, +32 more when by max_hold_time),
     then the clipped nominal (start="pass": 10), 11 (start="hold": the caller computes it), or
     qp_step (its status; 9: the caller's SafetyQP). Returns (code, m(t_k), seconds spent choosing
     u after the rows, i.e. in the QP). ext = (dt, max_hold_time, k_peak, start_hold)."""
     n = int(P[0])
     off = offs[:NA]
+    if q.shape[0] != n:
+        return PRE_BAD_Q, 0.0, 0.0
+    for i in range(n):
+        if not math.isfinite(q[i]):
+            return PRE_BAD_Q, 0.0, 0.0
     if u_nom.shape[0] != n:
         return PRE_BAD_ACTION, 0.0, 0.0
     for i in range(n):

@@ -11,16 +11,17 @@ Measured (after a warm-up episode):
 * ``mj_step``: one ``mujoco.mj_step`` of the Panda, on a mirror of the filtered env's state,
   timed every step interleaved with everything else;
 * ``filter step``: ``ESOCBFSafetyFilter.step`` minus the inner ``env.step`` (timed by a shim
-  just inside the filter), i.e. all the filter adds per step: checks, observer, margin, model,
-  rows, QP, info; reported over all steps, over the steps where the QP was active (some row
+  just inside the filter) minus the shim's own cost (its frame and clock reads, measured around
+  a no-op env in the same run: ``timing_shim_us``, ≈ 0.3–0.6 µs), i.e. all the filter adds per
+  step: checks, observer, margin, model, rows, QP, info; reported over all steps, over the steps where the QP was active (some row
   violated at the clipped nominal: ``fast_path``/``optimal``/``relaxed``) and where it was not;
 * ``env.step + filter`` and ``env.step (no filter)``: the whole step a user sees, filtered and
   unfiltered (a second, unfiltered env stepped in lockstep);
 * the filter's parts, replayed on the recorded states of the episode (each call timed alone,
   interleaved with ``mj_step``): observer update (M⁻¹u at the measured q — a second mass
   matrix — and at the estimate), margin look-up, robot-model terms (M, M⁻¹, J M⁻¹, p, J, J̇v),
-  barrier + joint-limit rows, QP solve, and on the compiled path the step's two calls
-  (``fast_pre`` before env.step, ``fast_post`` after it);
+  barrier + joint-limit rows, QP solve, and on the compiled path the step's one compiled call
+  (``fast_step``: checks, model, rows, QP, observer period);
 * optionally the batched filter (`esocbf_gym.batched`) per environment for N environments.
 
 Usage: ``esocbf-gym bench [--obstacles 10] [--solver piqp] [--episodes 2] [--json out.json]``
@@ -127,6 +128,33 @@ class _Timed:
                 return out
 
         self.env = Shim(env)
+
+
+def _shim_overhead_us(samples: int = 20000) -> float:
+    """Median cost the timing shim itself adds to ``outer − inner`` (its frame, its clock reads,
+    its attribute store), measured around a no-op env the same way the live loop measures; it
+    is subtracted from the live filter-step samples (and reported)."""
+    import gymnasium as gym
+    import numpy as np
+
+    class Noop(gym.Env):
+        observation_space = gym.spaces.Box(-1.0, 1.0, (1,))
+        action_space = gym.spaces.Box(-1.0, 1.0, (1,))
+        _out = (np.zeros(1), 0.0, False, False, {})
+
+        def step(self, action):  # noqa: ANN001, ANN202
+            return self._out
+
+    shim = _Timed(Noop()).env
+    a = np.zeros(1)
+    clock = time.perf_counter_ns
+    d = np.empty(samples)
+    for i in range(samples):
+        t1 = clock()
+        shim.step(a)
+        t2 = clock()
+        d[i] = (t2 - t1) - shim.last_ns
+    return float(np.median(d[samples // 10:])) / 1e3
 
 
 def _make_filtered(k: int, solver: str, mass_matrix_at: str | None, accel_rows: bool, backend: str):
@@ -305,12 +333,14 @@ def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), ba
         live, rec = _live(env, shim, plain, 1 if quick else max(1, episodes), quick, True)
         mj = np.asarray(live["mj"])
         ref = float(np.median(mj))
-        filt = np.asarray(live["outer"]) - np.asarray(live["inner"])
+        shim_us = _shim_overhead_us()
+        filt = np.asarray(live["outer"]) - np.asarray(live["inner"]) - shim_us
         st = np.asarray(live["status"])
         ph = np.asarray(live["phase"])
         act = np.isin(st, ACTIVE_STATUSES)
         run: dict[str, Any] = {
             "mj_step_median_us": ref,
+            "timing_shim_us": shim_us,
             "status_counts": {s: int(c) for s, c in zip(*np.unique(st, return_counts=True))},
             "live": {
                 "mj_step": _stats(mj, ref),
@@ -382,7 +412,9 @@ def format_table(res: dict[str, Any]) -> str:
     for key, run in res["runs"].items():
         lines.append("")
         win = run.get("qp_active_window_s")
-        lines.append(f"### {key} (mj_step median {run['mj_step_median_us']:.2f} µs; statuses {run['status_counts']}"
+        counts = {str(k): v for k, v in run["status_counts"].items()}
+        lines.append(f"### {key} (mj_step median {run['mj_step_median_us']:.2f} µs; timing shim "
+                     f"{run.get('timing_shim_us', 0.0):.2f} µs subtracted from the filter step; statuses {counts}"
                      + (f"; QP active between {win[0]:.2f} s and {win[1]:.2f} s)" if win else ")"))
         lines.append("")
         lines.append(HEADER)

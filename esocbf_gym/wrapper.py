@@ -58,6 +58,10 @@ An infeasible QP is re-solved with a slack (status "relaxed"); if that fails too
 are not finite, the braking torque u = G(ẑ1) − M(ẑ1)·brake_gain·ẑ2 (clipped) is applied
 ("fallback_brake"). No solver error escapes mid-episode.
 
+Observations: the filter copies the joint positions of each observation. If they are not n
+finite values, `reset` raises ValueError naming them; `step` returns that observation as the env
+gave it and the next `step` raises the same ValueError before computing any torque from it.
+
 Example
 -------
 >>> import gymnasium as gym, esocbf_gym
@@ -398,6 +402,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             out = self._fast.step(self, action)
             if out is not None:
                 return out
+        self._check_q(self._q_k)
         u_nom = self._check_action(action)
         cfg = self.config
         z = self.observer.z_hat
@@ -435,7 +440,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         solve_time = time.perf_counter() - t0
 
         obs, reward, terminated, truncated, info = self.env.step(u)
-        q_next = self._extract_q(obs)
+        q_next = self._raw_q(obs)  # checked where it is used: at the start of the next step
         minv_u = None
         if cfg.mass_matrix_at == "estimate" or (self._sound and cfg.mass_matrix_at == "measured"):
             minv_u = terms.solve(u)
@@ -449,7 +454,14 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     # ------------------------------------------------------------------ helpers
     def _extract_q(self, obs: Any) -> np.ndarray:
-        q = np.asarray(self._q_from_obs(obs), dtype=float).reshape(-1)
+        return self._check_q(self._raw_q(obs))
+
+    def _raw_q(self, obs: Any) -> np.ndarray:
+        # a copy: the filter's measurement must not change if the caller edits its observation
+        return np.array(self._q_from_obs(obs), dtype=float).reshape(-1)
+
+    def _check_q(self, q: np.ndarray) -> np.ndarray:
+        """q if it is n finite joint positions; else ValueError naming the problem."""
         if q.shape != (self.n,):
             raise ValueError(f"observation: joint positions must have shape ({self.n},), got {q.shape}")
         if not np.all(np.isfinite(q)):

@@ -159,6 +159,55 @@ def test_nan_observation_names_the_field():
         env._extract_q(np.array([0, 0, np.nan, 0, 0, 0, 0.0]))
 
 
+class _NaNAt(gym.Wrapper):
+    """Puts NaN into joint 2 of the observation returned by step number ``at``."""
+
+    def __init__(self, env, at):
+        super().__init__(env)
+        self.at, self.i = at, 0
+
+    def reset(self, **kw):
+        self.i = 0
+        return self.env.reset(**kw)
+
+    def step(self, action):
+        obs, r, te, tr, info = self.env.step(action)
+        self.i += 1
+        if self.i == self.at:
+            obs = np.array(obs, dtype=float)
+            obs[2] = np.nan
+        return obs, r, te, tr, info
+
+
+@pytest.mark.parametrize("kernels", [False, True])
+def test_nan_observation_mid_episode_is_returned_then_rejected_before_use(kernels):
+    if kernels:
+        pytest.importorskip("numba")
+    inner = _NaNAt(gym.make("esocbf_gym/PandaObstacle-v0", **_short()), at=3)
+    inner.unwrapped.safety_spec  # the spec's q slice is read through the NaN wrapper
+    env = ESOCBFSafetyFilter(inner, kernels=kernels)
+    assert env.kernels is kernels
+    obs, _ = env.reset(seed=0)
+    pid = PIDController.from_env(env)
+    for _ in range(3):
+        action, _ = pid.predict(obs)
+        obs, *_ = env.step(action)
+    assert np.isnan(obs[2])  # returned as the env gave it
+    z_before = env.observer.z_hat.copy()
+    with pytest.raises(ValueError, match=r"q\[\[2\]\] are not finite"):
+        env.step(pid.predict(obs)[0])
+    np.testing.assert_array_equal(env.observer.z_hat, z_before)  # nothing computed from it
+
+
+def test_filter_keeps_its_own_copy_of_the_measurement():
+    env = _filtered(_short())
+    obs, _ = env.reset(seed=0)
+    obs, *_ = env.step(np.zeros(7))
+    q = env._q_k.copy()
+    obs[:] = 123.0  # a caller editing its observation in place
+    np.testing.assert_array_equal(env._q_k, q)
+
+
 @pytest.mark.parametrize(
     "overrides, field",
     [({"omega": -1.0}, "omega"), ({"beta": (1, 1, 2)}, "beta"), ({"k1": 0}, "k1"), ({"margin": "tight"}, "margin"),
