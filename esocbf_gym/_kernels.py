@@ -44,7 +44,7 @@ from llvmlite import ir
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-_JIT = dict(cache=True, fastmath={"contract", "reassoc", "nsz"}, boundscheck=False, nogil=True)
+_JIT = dict(cache=True, fastmath={"contract", "reassoc", "nsz"}, boundscheck=False, nogil=True, error_model="numpy")
 
 # status codes of qp_kernel
 QP_UNCONSTRAINED, QP_FAST, QP_OPTIMAL, QP_DEFER = 0, 1, 2, 9
@@ -53,17 +53,25 @@ STATUS_NAMES = {QP_UNCONSTRAINED: "unconstrained", QP_FAST: "fast_path", QP_OPTI
 
 @intrinsic
 def _ptr_at(typingctx, arr_t, o_t):
-    """Pointer to arr[o] (float64, C-contiguous 1-D): the base of a carray view."""
+    """Pointer to the o-th element of a C-contiguous array's data: the base of a carray view."""
     def codegen(context, builder, sig, args):
         ary = context.make_array(sig.args[0])(context, builder, args[0])
         return builder.gep(ary.data, [args[1]])
 
-    return nb.types.CPointer(nb.float64)(arr_t, o_t), codegen
+    return nb.types.CPointer(arr_t.dtype)(arr_t, o_t), codegen
 
 
 # Views of a flat buffer. ``arr[a:b].reshape(shape)`` costs ≈ 25 ns in compiled code (a runtime
 # stride check and a fresh array struct; ≈ 45 ns through a non-inlined helper), and a step makes
-# ~60 of them; a carray on the buffer's pointer costs nothing. The caller guarantees the range.
+# ~60 of them. A carray on the buffer's pointer costs nothing, and it carries no reference count
+# (meminfo NULL): a slice of a Python-owned array makes every call that passes it on do an atomic
+# incref/decref pair (≈ 150 such call sites on the step's path). The caller guarantees the range
+# and keeps the buffer alive for the duration of the call.
+@nb.njit(inline="always")
+def _w1(buf, o, m):
+    return nb.carray(_ptr_at(buf, o), (m,))
+
+
 @nb.njit(inline="always")
 def _w2(buf, o, r, c):
     return nb.carray(_ptr_at(buf, o), (r, c))
@@ -72,6 +80,17 @@ def _w2(buf, o, r, c):
 @nb.njit(inline="always")
 def _w3(buf, o, a, b, c):
     return nb.carray(_ptr_at(buf, o), (a, b, c))
+
+
+@nb.njit(inline="always")
+def _bare1(a):
+    """The same 1-D C-contiguous array without its reference count (see above)."""
+    return nb.carray(_ptr_at(a, 0), a.shape)
+
+
+@nb.njit(inline="always")
+def _bare2(a):
+    return nb.carray(_ptr_at(a, 0), a.shape)
 
 
 # ============================================================================================
@@ -1067,7 +1086,7 @@ def views(buf: np.ndarray, shapes, names, off) -> dict[str, np.ndarray]:
 
 @nb.njit(inline="always", **_JIT)
 def _v1(X, off, i):
-    return X[off[i]:off[i + 1]]
+    return _w1(X, off[i], off[i + 1] - off[i])
 
 
 @nb.njit(inline="always", **_JIT)
@@ -1346,13 +1365,16 @@ def fast_step(S, offs, mtab, hist, q, u_nom, k, ptr, active, mode):
     Returns (code, m(t_k), solve seconds, the observer's ring pointer (−1: M(q_k) not positive
     definite; −3: not run, the caller chooses u and then calls obs_step), max_i |u_i − u_nom,i|).
     """
+    offs = _bare1(offs)
     t = offs.shape[0] - 8
-    P = S[offs[t]:offs[t + 1]]
-    Cst = S[offs[t + 1]:offs[t + 2]]
-    X = S[offs[t + 2]:offs[t + 3]]
-    zbuf = S[offs[t + 3]:offs[t + 4]]
+    P = _w1(S, offs[t], offs[t + 1] - offs[t])
+    Cst = _w1(S, offs[t + 1], offs[t + 2] - offs[t + 1])
+    X = _w1(S, offs[t + 2], offs[t + 3] - offs[t + 2])
+    zbuf = _w1(S, offs[t + 3], offs[t + 4] - offs[t + 3])
     F = _w2(S, offs[t + 4], offs[t + 6], offs[t + 7])
-    code, m, st = fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, q, u_nom, active)
+    hist = _bare2(hist)
+    mtab = _bare2(mtab)
+    code, m, st = fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, _bare1(q), _bare1(u_nom), active)
     low = code & 15
     if low < 3 or low == PRE_PASS:
         p = obs_step(F, zbuf, X, offs, P, hist, ptr, mode)
