@@ -213,10 +213,25 @@ def _fk(n, rot, trans, axes, lever, q, R, org, zax, com, S):
             org[i, a] = s
         # world axis z = T @ axis
         ax0, ax1, ax2 = axes[i, 0], axes[i, 1], axes[i, 2]
+        cq, sq = math.cos(q[i]), math.sin(q[i])
+        if ax0 == 0.0 and ax1 == 0.0 and ax2 == 1.0:
+            # the common z-axis joint (Pinocchio's RZ): R = T Rz(q) needs 12 products, not 27
+            for a in range(3):
+                t0, t1, t2 = T[a, 0], T[a, 1], T[a, 2]
+                zax[i, a] = t2
+                R[i, a, 0] = t0 * cq + t1 * sq
+                R[i, a, 1] = t1 * cq - t0 * sq
+                R[i, a, 2] = t2
+            for a in range(3):
+                com[i, a] = org[i, a] + R[i, a, 0] * lever[i, 0] + R[i, a, 1] * lever[i, 1] + R[i, a, 2] * lever[i, 2]
+            for a in range(3):
+                pp[a] = org[i, a]
+                for b in range(3):
+                    Rp[a, b] = R[i, a, b]
+            continue
         for a in range(3):
             zax[i, a] = T[a, 0] * ax0 + T[a, 1] * ax1 + T[a, 2] * ax2
         # joint rotation about the local axis (Rodrigues): Rj = I cos + (1-cos) a aᵀ + sin [a]x
-        cq, sq = math.cos(q[i]), math.sin(q[i])
         vq = 1.0 - cq
         Rj00 = cq + vq * ax0 * ax0
         Rj01 = vq * ax0 * ax1 - sq * ax2

@@ -39,6 +39,50 @@ def test_serial_chain_matches_pinocchio():
         assert _rel_err(ch.solve_mass(q, u), rm.solve_mass(q, u)) <= 1e-10
 
 
+_MIXED_AXES_MJCF = """<mujoco model="mixed_axes">
+  <compiler angle="radian"/>
+  <default><joint armature="0.05" damping="0"/></default>
+  <worldbody>
+    <body name="l1" pos="0.1 0 0.3" quat="0.96 0.2 0.1 0.17">
+      <inertial pos="0.02 0.01 0.1" mass="2.0" diaginertia="0.02 0.03 0.01"/>
+      <joint name="j1" type="hinge" axis="1 0 0"/>
+      <body name="l2" pos="0 0.05 0.25" quat="0.9 -0.3 0.2 0.25">
+        <inertial pos="0 0.03 0.12" quat="0.8 0.2 0.4 0.4" mass="1.5" diaginertia="0.01 0.02 0.015"/>
+        <joint name="j2" type="hinge" axis="0 1 0"/>
+        <body name="l3" pos="0.03 0 0.2">
+          <inertial pos="0.05 0 0.05" mass="1.0" diaginertia="0.005 0.004 0.006"/>
+          <joint name="j3" type="hinge" axis="0.6 0 0.8"/>
+          <body name="l4" pos="0 0 0.15" quat="0.7 0.7 0.1 0">
+            <inertial pos="0 0 0.04" mass="0.5" diaginertia="0.002 0.002 0.001"/>
+            <joint name="j4" type="hinge" axis="0 0 1"/>
+            <site name="ee" pos="0.02 0.01 0.09"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_serial_chain_matches_pinocchio_for_x_y_and_unaligned_axes(tmp_path):
+    # the Panda's joints are all Pinocchio RZ (the chain's fast branch): check the general one
+    path = tmp_path / "mixed.xml"
+    path.write_text(_MIXED_AXES_MJCF)
+    rm = PinocchioRobotModel.from_mjcf(path, "ee")
+    kinds = [rm.pinocchio_model.joints[i].shortname() for i in range(1, rm.pinocchio_model.njoints)]
+    assert {"JointModelRX", "JointModelRY", "JointModelRZ"} <= set(kinds) and len(set(kinds)) == 4
+    ch = kn.SerialChain(rm.pinocchio_model, rm._fid)
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        q = rng.uniform(-3.0, 3.0, 4)
+        v = rng.normal(0, 2, 4)
+        o, t = ch.compute(q, v), rm.compute(q, v)
+        for a, b in ((o.M, t.M), (o.Minv, t.Minv), (o.JMinv, t.JMinv), (o.G, t.G), (o.p, t.p), (o.J, t.J),
+                     (o.Jdv, t.Jdot_v)):
+            assert _rel_err(a, b) <= 1e-10
+
+
 def _filter_like_problem(rng, k, accel):
     """Rows like the filter's: K barrier rows of varied scale, optionally the 2n joint-limit rows
     lo ≤ M⁻¹u ≤ hi of a random SPD M, often active; feasible by construction."""
