@@ -154,24 +154,27 @@ class FastStep:
     def step(self, filt: Any, action: Any):
         """One filter step: one compiled call (`_kernels.fast_step`: the checks of q_k and the
         action, rows, QP and the observer period), env.step, the next measurement's copy (checked
-        at the next step, as on the Python path); None hands the step to the filter's Python
-        path (invalid action with on_invalid_action="safe", M(ẑ1) not positive definite) before
-        anything was changed."""
+        at the next step, as on the Python path). Anything unusual (an invalid action with
+        on_invalid_action="safe", M(ẑ1) not positive definite, no reset yet) goes to the
+        filter's Python path before anything was changed."""
         obs = self.obs
         k = filt._k
         if type(action) is not np.ndarray or action.dtype is not _F64:
-            action = filt._check_action(action)
-            if action is None:
-                return None
+            u_nom = filt._check_action(action)
+            if u_nom is None:
+                return filt._python_step(action)
+            action = u_nom
         ptr = obs._ptr if self.peso else 0
         try:
             r, gamma, solve_time, p, dmax = self.run(self.S, self.offs, self.mtab, self.hist, filt._q_k, action, k,
                                                      ptr, 0 if filt._phase == "start" else 1, self.mode)
-        except TypeError:  # an array of another layout / shape: the checked copies
+        except TypeError:  # before reset, or an array of another layout / shape: the checked copies
+            if filt._q_k is None:
+                return filt._python_step(action)  # raises ResetNeeded
             filt._check_q(np.asarray(filt._q_k, dtype=float))
             u_nom = filt._check_action(action)
             if u_nom is None:
-                return None
+                return filt._python_step(action)
             action = np.ascontiguousarray(u_nom)
             r, gamma, solve_time, p, dmax = self.run(self.S, self.offs, self.mtab, self.hist,
                                                      np.ascontiguousarray(filt._q_k, dtype=float), action, k, ptr,
@@ -188,7 +191,7 @@ class FastStep:
         else:
             status = self._rare(filt, r, action)
             if status is None:
-                return None
+                return filt._python_step(action)
             solve_time += status[1]
             status = status[0]
             # u was chosen here: the observer period the compiled call skipped

@@ -83,13 +83,8 @@ def _w3(buf, o, a, b, c):
 
 
 @nb.njit(inline="always")
-def _bare1(a):
-    """The same 1-D C-contiguous array without its reference count (see above)."""
-    return nb.carray(_ptr_at(a, 0), a.shape)
-
-
-@nb.njit(inline="always")
-def _bare2(a):
+def _bare(a):
+    """The same C-contiguous array (any dimension) without its reference count (see above)."""
     return nb.carray(_ptr_at(a, 0), a.shape)
 
 
@@ -1380,16 +1375,16 @@ def fast_step(S, offs, mtab, hist, q, u_nom, k, ptr, active, mode):
     Returns (code, m(t_k), solve seconds, the observer's ring pointer (−1: M(q_k) not positive
     definite; −3: not run, the caller chooses u and then calls obs_step), max_i |u_i − u_nom,i|).
     """
-    offs = _bare1(offs)
+    offs = _bare(offs)
     t = offs.shape[0] - 8
     P = _w1(S, offs[t], offs[t + 1] - offs[t])
     Cst = _w1(S, offs[t + 1], offs[t + 2] - offs[t + 1])
     X = _w1(S, offs[t + 2], offs[t + 3] - offs[t + 2])
     zbuf = _w1(S, offs[t + 3], offs[t + 4] - offs[t + 3])
     F = _w2(S, offs[t + 4], offs[t + 6], offs[t + 7])
-    hist = _bare2(hist)
-    mtab = _bare2(mtab)
-    code, m, st = fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, _bare1(q), _bare1(u_nom), active)
+    hist = _bare(hist)
+    mtab = _bare(mtab)
+    code, m, st = fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, _bare(q), _bare(u_nom), active)
     low = code & 15
     if low < 3 or low == PRE_PASS:
         p = obs_step(F, zbuf, X, offs, P, hist, ptr, mode)
@@ -1406,6 +1401,8 @@ def batch_pre_qp(P, X, Cst, offs, Z, H, ptr, tabs, tab_idx, k, k_peak, phase, ex
     """For every environment i with mask[i]: pre_kernel, the start-phase logic of the filter, then
     (active phase) qp_step or (start phase, start="pass") the clipped nominal. status[i]: QP_*
     codes, 10 = pass, 11 = hold needed (caller), 12 = M not positive definite, 9 = QP deferred."""
+    # every array is one of BatchedSafetyFilter's C-contiguous buffers
+    P, X, Cst, offs, Z, H, tabs = _bare(P), _bare(X), _bare(Cst), _bare(offs), _bare(Z), _bare(H), _bare(tabs)
     N = X.shape[0]
     n = int(P[0])
     off = offs[:NA]
@@ -1447,6 +1444,7 @@ def batch_pre_qp(P, X, Cst, offs, Z, H, ptr, tabs, tab_idx, k, k_peak, phase, ex
 def batch_obs(F, Z, X, offs, P, H, ptr, mode, mask):
     """obs_step for every environment with mask[i]; ptr updated in place; returns the number of
     failures (M(q) not positive definite)."""
+    F, Z, X, offs, P, H = _bare(F), _bare(Z), _bare(X), _bare(offs), _bare(P), _bare(H)
     bad = 0
     for i in range(X.shape[0]):
         if not mask[i]:

@@ -61,7 +61,7 @@ class BatchedSafetyFilter:
         self.V = [self.kn.views(self.X[i], self.kn.arena_shapes(n, fs.K, fs.R), self.kn.ARENA_FIELDS, fs.off)
                   for i in range(N)]
         obs = template.observer
-        self.F = obs._F
+        self.F = fs.F  # the joint-wise (3n, 6) form when the observer is decoupled
         self.Z = np.zeros((N, obs._buf.size))
         L = getattr(obs, "delay_steps", 0)
         self.H = np.zeros((N, L, n))

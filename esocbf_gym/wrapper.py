@@ -396,12 +396,14 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self._observation(obs), info
 
     def step(self, action: Any):
+        fast = self._fast
+        if fast is not None:  # the compiled path; it hands anything unusual to _python_step
+            return fast.step(self, action)
+        return self._python_step(action)
+
+    def _python_step(self, action: Any):
         if self._q_k is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        if self._fast is not None:
-            out = self._fast.step(self, action)
-            if out is not None:
-                return out
         self._check_q(self._q_k)
         u_nom = self._check_action(action)
         cfg = self.config
