@@ -69,22 +69,32 @@ class FastStep:
         self.off = kn.offsets(shapes, kn.ARENA_FIELDS)
         cshapes = kn.const_shapes(n)
         self.coff = kn.offsets(cshapes, kn.CONST_FIELDS)
-        # one float64 block S = [chain params | constants | arena | observer vector | observer
-        # matrix], so that the step's compiled call takes 6 arrays instead of 10 (≈ 0.1 µs each
-        # to pass); its layout goes at the end of offs (kernels.fast_step)
-        F = kn.compress_step_matrix(filt.observer._F, n)
-        sizes = (self.chain.params.size, int(self.coff[-1]), int(self.off[-1]), 6 * n, F.size)
-        starts = np.concatenate(([0], np.cumsum(sizes)))
+        # one float64 block S = [m | offs (m int64) | chain params | constants | arena | observer
+        # vector | observer matrix | PESO history]: the step's compiled call then takes 4 arrays
+        # instead of 10 (each costs ≈ 0.1 µs to pass); the layout is the tail of offs
+        # (kernels.fast_step)
+        obs = filt.observer
+        F = kn.compress_step_matrix(obs._F, n)
+        self.peso = getattr(obs, "delay_steps", 0) > 0
+        L = obs._hist.shape[0] if self.peso else 0
+        m = len(self.off) + len(self.coff) + 10
+        sizes = (1 + m, self.chain.params.size, int(self.coff[-1]), int(self.off[-1]), 6 * n, F.size, L * n)
+        starts = np.cumsum(sizes)  # starts[i] is where block i + 1 begins
         self.S = np.zeros(int(starts[-1]))
         self.P = self.S[starts[0]:starts[1]]
         self.P[:] = self.chain.params
         self.Cst = self.S[starts[1]:starts[2]]
         self.X = self.S[starts[2]:starts[3]]
-        filt.observer.use_buffer(self.S[starts[3]:starts[4]])
+        obs.use_buffer(self.S[starts[3]:starts[4]])
         self.F = self.S[starts[4]:starts[5]].reshape(F.shape)
         self.F[:] = F
-        layout = [starts[0], starts[1], starts[2], starts[3], starts[4], starts[5], F.shape[0], F.shape[1]]
+        self.hist = self.S[starts[5]:starts[6]].reshape(L, n)
+        if self.peso:
+            obs.use_history_buffer(self.hist)
+        layout = [*starts, F.shape[0], F.shape[1], L]  # 7 block bounds, F's shape, history rows
         self.offs = np.concatenate((self.off, self.coff, np.asarray(layout, dtype=np.int64)))
+        self.S[0] = m
+        self.S[1:1 + m].view(np.int64)[:] = self.offs
         self.V = kn.views(self.X, shapes, kn.ARENA_FIELDS, self.off)
         C = kn.views(self.Cst, cshapes, kn.CONST_FIELDS, self.coff)
         cfg = filt.config
@@ -111,8 +121,6 @@ class FastStep:
         self.mtab = np.zeros((1, 3 + n))
         self.nohist = np.zeros((0, n))
         obs = filt.observer
-        self.peso = getattr(obs, "delay_steps", 0) > 0
-        self.hist = obs._hist if self.peso else self.nohist  # the PESO's history buffer (never replaced)
         self.lo, self.hi = C["lb"], C["ub"]
         self.obs = obs
         self.qp = filt.qp
@@ -166,8 +174,8 @@ class FastStep:
             action = u_nom
         ptr = obs._ptr if self.peso else 0
         try:
-            r, gamma, solve_time, p, dmax = self.run(self.S, self.offs, self.mtab, self.hist, filt._q_k, action, k,
-                                                     ptr, 0 if filt._phase == "start" else 1, self.mode)
+            r, gamma, solve_time, p, dmax = self.run(self.S, self.mtab, filt._q_k, action, k, ptr,
+                                                     0 if filt._phase == "start" else 1, self.mode)
         except TypeError:  # before reset, or an array of another layout / shape: the checked copies
             if filt._q_k is None:
                 return filt._python_step(action)  # raises ResetNeeded
@@ -176,9 +184,8 @@ class FastStep:
             if u_nom is None:
                 return filt._python_step(action)
             action = np.ascontiguousarray(u_nom)
-            r, gamma, solve_time, p, dmax = self.run(self.S, self.offs, self.mtab, self.hist,
-                                                     np.ascontiguousarray(filt._q_k, dtype=float), action, k, ptr,
-                                                     0 if filt._phase == "start" else 1, self.mode)
+            r, gamma, solve_time, p, dmax = self.run(self.S, self.mtab, np.ascontiguousarray(filt._q_k, dtype=float),
+                                                     action, k, ptr, 0 if filt._phase == "start" else 1, self.mode)
         if r >= 16:
             filt._phase = "active"
             if r >= 48:
@@ -309,7 +316,7 @@ def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
             fs.qp.solve(V["u_nom"], fs.A, fs.b, brake=V["brake"])
 
     def step_call() -> None:
-        s = kn.fast_step(fs.S, fs.offs, fs.mtab, hist, st["q"], st["u_nom"], st["k"], 0, 1, fs.mode)[0]
+        s = kn.fast_step(fs.S, fs.mtab, st["q"], st["u_nom"], st["k"], 0, 1, fs.mode)[0]
         if s & 15 == 9:
             fs.qp.solve(V["u_nom"], fs.A, fs.b, brake=V["brake"])
 

@@ -44,7 +44,7 @@ from llvmlite import ir
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-_JIT = dict(cache=True, fastmath={"contract", "reassoc", "nsz"}, boundscheck=False, nogil=True, error_model="numpy")
+_JIT = dict(cache=True, fastmath=False, boundscheck=False, nogil=True, error_model="numpy")
 
 # status codes of qp_kernel
 QP_UNCONSTRAINED, QP_FAST, QP_OPTIMAL, QP_DEFER = 0, 1, 2, 9
@@ -59,6 +59,17 @@ def _ptr_at(typingctx, arr_t, o_t):
         return builder.gep(ary.data, [args[1]])
 
     return nb.types.CPointer(arr_t.dtype)(arr_t, o_t), codegen
+
+
+@intrinsic
+def _iptr_at(typingctx, arr_t, o_t):
+    """arr[o:]'s data (a float64 array) reinterpreted as int64: for the integers stored in S."""
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(sig.args[0])(context, builder, args[0])
+        ptr = builder.gep(ary.data, [args[1]])
+        return builder.bitcast(ptr, ir.IntType(64).as_pointer())
+
+    return nb.types.CPointer(nb.int64)(arr_t, o_t), codegen
 
 
 # Views of a flat buffer. ``arr[a:b].reshape(shape)`` costs ≈ 25 ns in compiled code (a runtime
@@ -1364,25 +1375,28 @@ def fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, q, u_nom, active):
 
 
 @nb.njit(nb.types.Tuple((nb.int64, nb.float64, nb.float64, nb.int64, nb.float64))(
-    _A1, nb.int64[::1], _A2, _A2, _A1, _A1, nb.int64, nb.int64, nb.int64, nb.int64), **_JIT)
-def fast_step(S, offs, mtab, hist, q, u_nom, k, ptr, active, mode):
+    _A1, _A2, _A1, _A1, nb.int64, nb.int64, nb.int64, nb.int64), **_JIT)
+def fast_step(S, mtab, q, u_nom, k, ptr, active, mode):
     """The whole per-step computation in one call: `fast_pre`, then — when it chose u itself
     (codes 0, 1, 2, 10) — the observer period with (q_k, u_k) (`obs_step`; eq. 11 / 22 only need
     the measurement q_k the action was chosen on, not the next one).
 
-    S holds [chain params | constants | arena | observer vector | observer matrix]; the last 8
-    entries of offs are the six block starts and the matrix's shape (_fastpath.FastStep).
-    Returns (code, m(t_k), solve seconds, the observer's ring pointer (−1: M(q_k) not positive
-    definite; −3: not run, the caller chooses u and then calls obs_step), max_i |u_i − u_nom,i|).
+    S = [m | offs (m int64) | chain params | constants | arena | observer vector | observer
+    matrix | PESO history], the last 10 entries of offs being the seven block starts of P … hist,
+    the matrix's shape and the history's rows (_fastpath.FastStep): everything in one argument,
+    since each array argument costs ≈ 0.1 µs to pass. Returns (code, m(t_k), solve seconds, the
+    observer's ring pointer (−1: M(q_k) not positive definite; −3: not run, the caller chooses u
+    and then calls obs_step), max_i |u_i − u_nom,i|).
     """
-    offs = _bare(offs)
-    t = offs.shape[0] - 8
+    offs = nb.carray(_iptr_at(S, 1), (int(S[0]),))
+    t = offs.shape[0] - 10
+    n = int(S[offs[t]])
     P = _w1(S, offs[t], offs[t + 1] - offs[t])
     Cst = _w1(S, offs[t + 1], offs[t + 2] - offs[t + 1])
     X = _w1(S, offs[t + 2], offs[t + 3] - offs[t + 2])
     zbuf = _w1(S, offs[t + 3], offs[t + 4] - offs[t + 3])
-    F = _w2(S, offs[t + 4], offs[t + 6], offs[t + 7])
-    hist = _bare(hist)
+    F = _w2(S, offs[t + 4], offs[t + 7], offs[t + 8])
+    hist = _w2(S, offs[t + 5], offs[t + 9], n)
     mtab = _bare(mtab)
     code, m, st = fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, _bare(q), _bare(u_nom), active)
     low = code & 15

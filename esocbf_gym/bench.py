@@ -11,8 +11,8 @@ Measured (after a warm-up episode):
 * ``mj_step``: one ``mujoco.mj_step`` of the Panda, on a mirror of the filtered env's state,
   timed every step interleaved with everything else;
 * ``filter step``: ``ESOCBFSafetyFilter.step`` minus the inner ``env.step`` (timed by a shim
-  just inside the filter) minus the shim's own cost (its frame and clock reads, measured around
-  a no-op env in the same run: ``timing_shim_us``, ≈ 0.3–0.6 µs), i.e. all the filter adds per
+  just inside the filter) minus the shim's own cost (its frame and clock reads: the median of
+  the same shim around a no-op env, timed once per step of the same loop: ``timing_shim_us``), i.e. all the filter adds per
   step: checks, observer, margin, model, rows, QP, info; reported over all steps, over the steps where the QP was active (some row
   violated at the clipped nominal: ``fast_path``/``optimal``/``relaxed``) and where it was not;
 * ``env.step + filter`` and ``env.step (no filter)``: the whole step a user sees, filtered and
@@ -130,10 +130,10 @@ class _Timed:
         self.env = Shim(env)
 
 
-def _shim_overhead_us(samples: int = 20000) -> float:
-    """Median cost the timing shim itself adds to ``outer − inner`` (its frame, its clock reads,
-    its attribute store), measured around a no-op env the same way the live loop measures; it
-    is subtracted from the live filter-step samples (and reported)."""
+def _noop_shim() -> Any:
+    """The timing shim around a no-op env: timed like the filter's inner env.step in the live
+    loop (once per step, in the same cache state), it gives the shim's own cost (its frame,
+    clock reads and attribute store), whose median is subtracted from the filter step."""
     import gymnasium as gym
     import numpy as np
 
@@ -145,16 +145,7 @@ def _shim_overhead_us(samples: int = 20000) -> float:
         def step(self, action):  # noqa: ANN001, ANN202
             return self._out
 
-    shim = _Timed(Noop()).env
-    a = np.zeros(1)
-    clock = time.perf_counter_ns
-    d = np.empty(samples)
-    for i in range(samples):
-        t1 = clock()
-        shim.step(a)
-        t2 = clock()
-        d[i] = (t2 - t1) - shim.last_ns
-    return float(np.median(d[samples // 10:])) / 1e3
+    return _Timed(Noop()).env
 
 
 def _make_filtered(k: int, solver: str, mass_matrix_at: str | None, accel_rows: bool, backend: str):
@@ -192,7 +183,8 @@ def _live(env: Any, shim: Any, plain: Any, episodes: int, quick: bool, record: b
     mirror = mujoco.MjData(m)
     pid, pid_plain = PIDController.from_env(env), PIDController.from_env(plain)
     clock = time.perf_counter_ns
-    out: dict[str, list] = {k: [] for k in ("mj", "outer", "inner", "plain", "status", "phase", "t")}
+    out: dict[str, list] = {k: [] for k in ("mj", "outer", "inner", "plain", "status", "phase", "t", "shim")}
+    noop = _noop_shim()
     rec: list[dict[str, Any]] = []
     max_steps = None
     for ep in range(episodes):
@@ -204,6 +196,10 @@ def _live(env: Any, shim: Any, plain: Any, episodes: int, quick: bool, record: b
         steps = 0
         while not done:
             action, _ = pid.predict(obs)
+            t5 = clock()
+            noop.step(action)
+            t6 = clock()
+            out["shim"].append(((t6 - t5) - noop.last_ns) / 1e3)
             # the filter's inputs at this step, for the component replay
             if record:
                 f = env
@@ -333,7 +329,7 @@ def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), ba
         live, rec = _live(env, shim, plain, 1 if quick else max(1, episodes), quick, True)
         mj = np.asarray(live["mj"])
         ref = float(np.median(mj))
-        shim_us = _shim_overhead_us()
+        shim_us = float(np.median(live["shim"]))
         filt = np.asarray(live["outer"]) - np.asarray(live["inner"]) - shim_us
         st = np.asarray(live["status"])
         ph = np.asarray(live["phase"])

@@ -447,6 +447,17 @@ class PredictiveESO(ESO):
         self._ptr = 0
         self._zp = np.zeros(self.n)
 
+    def use_history_buffer(self, buf: FloatArray) -> None:
+        """Keep the ẑ1 history (L, n) in ``buf`` (C-contiguous float64, written in place), as
+        :meth:`ESO.use_buffer` does for the working vector; the content is copied."""
+        shape = self._hist.shape
+        if not (isinstance(buf, np.ndarray) and buf.dtype == np.float64 and buf.shape == shape
+                and buf.flags.c_contiguous and buf.flags.writeable):
+            raise ValueError(f"buf: expected a writeable C-contiguous float64 array of shape {shape}")
+        if buf is not self._hist:
+            np.copyto(buf, self._hist)
+        self._hist = buf
+
     @property
     def z_p(self) -> FloatArray:
         """The last predicted measurement z_p (rad) used by :meth:`update`, a copy."""
