@@ -56,6 +56,11 @@ def unavailable_reason(filt: Any) -> str | None:
 class FastStep:
     """Compiled per-step path bound to one filter (built by the filter's constructor)."""
 
+    # slots: the step reads ~15 attributes, each a little faster from a slot than from a dict
+    __slots__ = ("A", "Cst", "F", "K", "P", "R", "S", "V", "X", "b", "chain", "coff", "dt", "h", "hi", "hist", "kn",
+                 "lo", "meas", "mode", "mtab", "n", "nohist", "obs", "observe_estimates", "off", "offs", "peso",
+                 "psi1", "q_slice", "qp", "report_timing", "run", "start_hold", "terms", "u")
+
     def __init__(self, filt: Any) -> None:
         from esocbf_gym import _kernels as kn
 
