@@ -752,22 +752,31 @@ def _gram_solve(C, act, na, rhs, out, G, Lg):
 
 
 @nb.njit(**_JIT)
-def _dual_active_set(x0, C, d, x, act, lam, maxit):
+def _dual_active_set(x0, C, d, x, act, lam, maxit, ws):
     """Goldfarb–Idnani dual active set for min ½‖x − x0‖² s.t. C x ≥ d (rows unit-norm).
 
     Returns the number of active rows (≥ 0) or −1 (infeasible / degenerate / iteration limit).
-    x, act[:na], lam[:na] hold the result.
+    x, act[:na], lam[:na] hold the result. ws: scratch of ≥ 2(n+1)² + 3n + 2 + m floats (no
+    allocation here: a heap allocation in compiled code costs ≈ 0.1 µs, more after a cache flush).
     """
     m, n = C.shape
     for i in range(n):
         x[i] = x0[i]
     na = 0
-    G = np.empty((n + 1, n + 1))
-    Lg = np.empty((n + 1, n + 1))
-    r = np.empty(n + 1)
-    An = np.empty(n + 1)
-    z = np.empty(n)
-    is_act = np.zeros(m, dtype=np.bool_)
+    o = 0
+    G = _w2(ws, o, n + 1, n + 1)
+    o += (n + 1) * (n + 1)
+    Lg = _w2(ws, o, n + 1, n + 1)
+    o += (n + 1) * (n + 1)
+    r = _w1(ws, o, n + 1)
+    o += n + 1
+    An = _w1(ws, o, n + 1)
+    o += n + 1
+    z = _w1(ws, o, n)
+    o += n
+    is_act = nb.carray(_iptr_at(ws, o), (m,))
+    for j in range(m):
+        is_act[j] = 0
     tol = 1e-12
     it = 0
     while True:
@@ -827,7 +836,7 @@ def _dual_active_set(x0, C, d, x, act, lam, maxit):
                     lam[a] -= t * r[a]
                 lam_p += t
                 # drop l_drop
-                is_act[act[l_drop]] = False
+                is_act[act[l_drop]] = 0
                 for a in range(l_drop, na - 1):
                     act[a] = act[a + 1]
                     lam[a] = lam[a + 1]
@@ -845,21 +854,29 @@ def _dual_active_set(x0, C, d, x, act, lam, maxit):
                     return -1
                 act[na] = p
                 lam[na] = lam_p
-                is_act[p] = True
+                is_act[p] = 1
                 na += 1
                 break
-            is_act[act[l_drop]] = False
+            is_act[act[l_drop]] = 0
             for a in range(l_drop, na - 1):
                 act[a] = act[a + 1]
                 lam[a] = lam[a + 1]
             na -= 1
 
 
+def qp_work_size(n: int, R: int) -> int:
+    """Floats of qp_kernel's ``work`` for n inputs and R rows: box/sweep scratch 3R + 8n, the
+    sort order R, the active set's indices and multipliers 2(n + 1), its Gram matrix, factor and
+    right-hand sides 2(n + 1)² + 2(n + 1), and _dual_active_set's 2(n + 1)² + 3n + 2 + (R + 2n)."""
+    return 3 * R + 8 * n + R + 2 * (n + 1) + 2 * (n + 1) ** 2 + 2 * (n + 1) + 2 * (n + 1) ** 2 + 3 * n + 2 + R + 2 * n
+
+
 @nb.njit(**_JIT)
 def qp_kernel(u_nom, A, b, lb, ub, span, feas_tol, use_fast, max_fast, u, resid, C, d, work):
     """The safety QP (module doc); returns a status code (QP_*), u and resid = A u − b.
 
-    C (R + 2n, n), d (R + 2n,): scratch for the stacked normalised system. work: ≥ 8n + 4R floats.
+    C (R + 2n, n), d (R + 2n,): scratch for the stacked normalised system. work: ≥
+    qp_work_size(n, R) floats (nothing is allocated here).
     """
     R, n = A.shape
     tot = 0.0
@@ -895,7 +912,9 @@ def qp_kernel(u_nom, A, b, lb, ub, span, feas_tol, use_fast, max_fast, u, resid,
     d_ev = work[2 * R + 3 * n:2 * R + 5 * n]
     cand = work[2 * R + 5 * n:2 * R + 6 * n]
     dist = work[2 * R + 6 * n:3 * R + 6 * n]
-    order = np.empty(R, dtype=np.int64)
+    o = 3 * R + 8 * n  # the rest of work: integer and active-set scratch (qp_work_size)
+    order = nb.carray(_iptr_at(work, o), (R,))
+    o += R
     nv = 0
     for j in range(R):
         if resid[j] < -tol[j]:
@@ -952,18 +971,22 @@ def qp_kernel(u_nom, A, b, lb, ub, span, feas_tol, use_fast, max_fast, u, resid,
         m += 2
     Cm = C[:m]
     dm = d[:m]
-    act = np.empty(n + 1, dtype=np.int64)
-    lam = np.empty(n + 1)
+    act = nb.carray(_iptr_at(work, o), (n + 1,))
+    o += n + 1
+    lam = _w1(work, o, n + 1)
+    o += n + 1
     x = cand
-    na = _dual_active_set(u_nom, Cm, dm, x, act, lam, 10 * (m + n))
+    na = _dual_active_set(u_nom, Cm, dm, x, act, lam, 10 * (m + n),
+                          _w1(work, o + 2 * (n + 1) * (n + 1) + 2 * (n + 1),
+                              2 * (n + 1) * (n + 1) + 3 * n + 2 + m))
     if na < 0:
         return QP_DEFER
     # closed-form re-solve on the active set: x = u_nom + C_actᵀ ν, C_act C_actᵀ ν = d_act − C_act u_nom
     if na > 0:
-        G = np.empty((na, na))
-        Lg = np.empty((na, na))
-        rhs = np.empty(na)
-        nu = np.empty(na)
+        G = _w2(work, o, na, na)
+        Lg = _w2(work, o + na * na, na, na)
+        rhs = _w1(work, o + 2 * na * na, na)
+        nu = _w1(work, o + 2 * na * na + na, na)
         for a in range(na):
             s = dm[act[a]]
             for i in range(n):
@@ -1083,7 +1106,7 @@ def arena_shapes(n: int, K: int, R: int) -> dict[str, tuple[int, ...]]:
         "Jdv": (3,), "a": (n,), "drift": (n,), "A": (R, n), "b": (R,), "h": (K,), "hd": (K,), "psi1": (K,),
         "l2": (K,), "e": (K, 3), "reff": (K,), "q": (n,), "u_nom": (n,), "u": (n,), "resid": (R,),
         "brake": (n,), "mvals": (4,), "W": (work_size(n),), "C": (R + 2 * n, n), "d": (R + 2 * n,),
-        "qpw": (3 * R + 8 * n,), "minv": (n,), "meas": (n,), "uc": (n,), "cen": (K, 3), "rad": (K,),
+        "qpw": (qp_work_size(n, R),), "minv": (n,), "meas": (n,), "uc": (n,), "cen": (K, 3), "rad": (K,),
         "nxt": (3 * n,), "qlim3": (3, n), "ext": (4,), "clk": (2,),
     }
 

@@ -118,7 +118,7 @@ def test_compiled_qp_matches_piqp_on_12000_filter_shaped_problems():
         R = A.shape[0]
         u, resid = np.zeros(N), np.zeros(R)
         st = kn.qp_kernel(u_nom, np.ascontiguousarray(A), b, LB, UB, span, 1e-9, True, 4, u, resid,
-                          np.zeros((R + 2 * N, N)), np.zeros(R + 2 * N), np.zeros(3 * R + 8 * N))
+                          np.zeros((R + 2 * N, N)), np.zeros(R + 2 * N), np.zeros(kn.qp_work_size(N, R)))
         counts[st] = counts.get(st, 0) + 1
         if st == kn.QP_DEFER:
             continue  # handed to SafetyQP (PIQP) by the caller
