@@ -1,18 +1,28 @@
 """The compiled per-step path of `ESOCBFSafetyFilter` (``kernels=True``, the default when numba
 is installed and the configuration allows it).
 
-Same arithmetic as the filter's Python path, in two compiled calls per step
-(`esocbf_gym._kernels`): ``fast_pre`` before env.step — the action's check (n finite values),
-``pre_kernel`` (innovation, margin at step k, model terms at (ẑ1, a), barrier + joint-limit rows,
-braking torque, start-phase tests), the start phase's exit test, and the clipped nominal or
-``qp_step`` (box projection, exact one-row sweep, exact dual active set; anything it cannot
-certify goes to the filter's own `SafetyQP`, i.e. PIQP / relaxation / brake) timed inside the
-compiled code with the clock of ``time.perf_counter`` (``solve_time_s``) — and ``fast_post``
-after it — the measurement's check and the ESO / predictive-ESO period with M(q_k)⁻¹u from a
-second mass matrix at the measurement, or from the factor at ẑ1 with
-``mass_matrix_at="estimate"``. The buffers are views of one arena, so `info` and the start phase
-read exactly what the kernels wrote. Anything unusual (another dtype or layout, an invalid
-action, M not positive definite) goes through the filter's own checks and Python path.
+Same arithmetic as the filter's Python path, in one compiled call per step
+(`esocbf_gym._kernels.fast_step`, before env.step): the checks of q_k and of the action (n finite
+values), ``pre_kernel`` (innovation, margin at step k, model terms at (ẑ1, a), barrier +
+joint-limit rows, braking torque, start-phase tests), the start phase's exit test, the clipped
+nominal or ``qp_step`` (box projection, exact one-row sweep, exact dual active set; anything it
+cannot certify goes to the filter's own `SafetyQP`, i.e. PIQP / relaxation / brake) timed inside
+the compiled code with the clock of ``time.perf_counter`` (``solve_time_s``), then the ESO /
+predictive-ESO period with (q_k, u_k) — eq. 11 needs the measurement the action was chosen on,
+not the next one — with M(q_k)⁻¹u from a second mass matrix at the measurement, or from the
+factor at ẑ1 with ``mass_matrix_at="estimate"``. After env.step only the next q is copied out of
+the observation (and checked by the next call). Everything the kernels touch lives in one float64
+block (``S``: offsets, chain parameters, constants, arena, the observer's own vector and matrix,
+the PESO history), so `info`, the start phase and the observer read exactly what the kernels
+wrote, and the call passes 4 arrays (each array argument costs ≈ 0.1 µs to unbox). Anything
+unusual (another dtype or layout, an invalid action, M not positive definite) goes through the
+filter's own checks and Python path.
+
+What made it fast (measured with `esocbf-gym bench` and in-situ replays, docs/results/bench):
+views by ``carray`` on the data pointer instead of ``reshape`` (≈ 25 ns each, ~60 per step) and
+without reference counts (every call passing a slice of a Python-owned array does an atomic
+incref/decref pair); one call instead of two; the composite-rigid-body mass matrix; the joint-wise
+observer matrix (3n × 6 instead of 3n × 6n); no heap allocation in the QP.
 
 Used when: numba imports, the robot model is a `PinocchioRobotModel` of a serial revolute chain
 (the model terms are then evaluated from Pinocchio's parameters by `_kernels.SerialChain`,

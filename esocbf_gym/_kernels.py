@@ -3,7 +3,7 @@ r"""Compiled (numba) kernels of the filter's per-step hot path.
 Why: for the Panda one ``mj_step`` costs ≈ 5 µs, and the filter's per-step work — observer,
 margin, model terms, rows, QP — done with numpy and Pinocchio's Python bindings costs tens of
 µs, almost all of it per-call overhead (≈ 0.5–1.5 µs per numpy call or binding call, for
-7-element arrays). Here the same arithmetic runs in three compiled calls per step.
+7-element arrays). Here the same arithmetic runs in one compiled call per step (``fast_step``).
 
 Contents
 --------
@@ -12,8 +12,8 @@ Contents
   p(q), J(q), J̇(q, v)·v, computed from the *Pinocchio model's own parameters* (joint placements,
   axes, link inertias, end-effector frame), so it is the same model, evaluated by a different
   program; tests/test_batched.py checks it against Pinocchio to 1e-9 relative.
-  Algorithms: forward kinematics; M = Σ_b m_b J_{v,b}ᵀJ_{v,b} + J_{ω,b}ᵀ I_b J_{ω,b} + diag(armature)
-  (body Jacobians at the centres of mass); G = −Σ_b m_b J_{v,b}ᵀ g; and
+  Algorithms: forward kinematics; M + diag(armature) by the composite-rigid-body algorithm
+  (composite inertias about the world origin, where they add: O(n²)); G = −Σ_b m_b J_{v,b}ᵀ g; and
   J̇v = Σ_i v_i [(ω_{i−1} × z_i) × (p − o_i) + z_i × (ṗ − ȯ_i)] (axis z_i, origin o_i).
 * ``rows_kernel`` — the HOCBF rows of eq. 21 / 28 (:func:`esocbf_gym.barriers.sphere_hocbf_rows`)
   plus the sound mode's robustness term and the joint-limit rows of the wrapper.
@@ -1288,7 +1288,7 @@ def margin_at(mtab, k, out):
 
 
 # ============================================================================================
-# single-filter entry points of esocbf_gym._fastpath: two compiled calls per step
+# single-filter entry point of esocbf_gym._fastpath: one compiled call per step (fast_step)
 # ============================================================================================
 def _clock_id() -> int | None:
     """The id of time.perf_counter's clock (CLOCK_MONOTONIC) where libc has clock_gettime."""
