@@ -75,8 +75,10 @@ def run(name: str, args: argparse.Namespace) -> int:
     )
     print(format_table(res))
     if args.json is not None:
+        from esocbf_gym.io import atomic_write_text
+
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(res, indent=1))
+        atomic_write_text(args.json, json.dumps(res, indent=1))
         print(f"wrote {args.json}")
     return 0
 
