@@ -336,11 +336,12 @@ def _chol(M, L):
             return False
         d = math.sqrt(s)
         L[j, j] = d
+        rd = 1.0 / d  # one division per column instead of one per entry (≈ 15 cycles each)
         for i in range(j + 1, n):
             s = M[i, j]
             for k in range(j):
                 s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
+            L[i, j] = s * rd
         for i in range(j):
             L[i, j] = 0.0
     return True
@@ -390,13 +391,16 @@ def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W):
     # M⁻¹ = L⁻ᵀ L⁻¹: the lower triangular inverse T = L⁻¹ (in the scratch), then the symmetric
     # product (n divisions instead of 2n² in n Cholesky solves)
     T = _w2(S, 6 * n + 36, n, n)
+    rinv = _w1(S, 6 * n + 36 + n * n, n)
+    for i in range(n):
+        rinv[i] = 1.0 / L[i, i]
     for j in range(n):
-        T[j, j] = 1.0 / L[j, j]
+        T[j, j] = rinv[j]
         for i in range(j + 1, n):
             s = 0.0
             for k in range(j, i):
                 s += L[i, k] * T[k, j]
-            T[i, j] = -s / L[i, i]
+            T[i, j] = -s * rinv[i]
     for i in range(n):
         for j in range(i + 1):
             s = 0.0
@@ -454,20 +458,20 @@ def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W):
     Jdv[0] = 0.0
     Jdv[1] = 0.0
     Jdv[2] = 0.0
+    ox = 0.0
+    oy = 0.0
+    oz = 0.0
     for i in range(f + 1):
         zx, zy, zz = zax[i, 0], zax[i, 1], zax[i, 2]
-        # ȯ_i = Σ_{k<i} v_k z_k × (o_i − o_k)
-        ox = 0.0
-        oy = 0.0
-        oz = 0.0
-        for k in range(i):
-            rx = org[i, 0] - org[k, 0]
-            ry = org[i, 1] - org[k, 1]
-            rz = org[i, 2] - org[k, 2]
-            kx, ky, kz = zax[k, 0], zax[k, 1], zax[k, 2]
-            ox += v[k] * (ky * rz - kz * ry)
-            oy += v[k] * (kz * rx - kx * rz)
-            oz += v[k] * (kx * ry - ky * rx)
+        # ȯ_i = Σ_{k<i} v_k z_k × (o_i − o_k) = ȯ_{i−1} + ω_{i−1} × (o_i − o_{i−1}), with
+        # ω_{i−1} = Σ_{k<i} v_k z_k (w): O(n) instead of O(n²)
+        if i > 0:
+            rx = org[i, 0] - org[i - 1, 0]
+            ry = org[i, 1] - org[i - 1, 1]
+            rz = org[i, 2] - org[i - 1, 2]
+            ox += w[1] * rz - w[2] * ry
+            oy += w[2] * rx - w[0] * rz
+            oz += w[0] * ry - w[1] * rx
         # ż = ω × z
         dzx = w[1] * zz - w[2] * zy
         dzy = w[2] * zx - w[0] * zz

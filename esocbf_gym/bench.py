@@ -327,8 +327,10 @@ def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), ba
         env, shim, plain = _make_filtered(k, solver, mass_matrix_at, accel_rows, backend)
         res["meta"].setdefault("kernels", getattr(env, "kernels", False))
         res["meta"].setdefault("config", env.config.to_dict())
-        _live(env, shim, plain, 1, True, False)  # warm-up (JIT, caches)
-        live, rec = _live(env, shim, plain, 1 if quick else max(1, episodes), quick, True)
+        # warm-up episode (JIT, caches), which also records the filter's inputs for the parts'
+        # replay: recording in a timed episode would add its copies to the timed loop
+        _, rec = _live(env, shim, plain, 1, True, True)
+        live, _ = _live(env, shim, plain, 1 if quick else max(1, episodes), quick, False)
         mj = np.asarray(live["mj"])
         ref = float(np.median(mj))
         shim_us = float(np.median(live["shim"]))
