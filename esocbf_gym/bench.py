@@ -11,10 +11,13 @@ Measured (after a warm-up episode):
 * ``mj_step``: one ``mujoco.mj_step`` of the Panda, on a mirror of the filtered env's state,
   timed every step interleaved with everything else;
 * ``filter step``: ``ESOCBFSafetyFilter.step`` minus the inner ``env.step`` (timed by a shim
-  just inside the filter) minus the shim's own cost (its frame and clock reads: the median of
-  the same shim around a no-op env, timed once per step of the same loop: ``timing_shim_us``), i.e. all the filter adds per
-  step: checks, observer, margin, model, rows, QP, info; reported over all steps, over the steps where the QP was active (some row
-  violated at the clipped nominal: ``fast_path``/``optimal``/``relaxed``) and where it was not;
+  just inside the filter), minus the shim's own cost (the median of the same shim around a
+  no-op env, timed once per step of the same loop: ``timing_shim_us``), plus the time to free
+  the step's ``info["safety_filter"]`` (``info_free_us``; the env's own info is freed outside
+  the timed windows, for the filtered env as for its unfiltered twin), i.e. all the filter adds
+  per step: checks, observer, margin, model, rows, QP, info; reported over all steps, over the
+  steps where the QP was active (some row violated at the clipped nominal:
+  ``fast_path``/``optimal``/``relaxed``) and where it was not;
 * ``env.step + filter`` and ``env.step (no filter)``: the whole step a user sees, filtered and
   unfiltered (a second, unfiltered env stepped in lockstep);
 * the filter's parts, replayed on the recorded states of the episode (each call timed alone,
@@ -185,7 +188,7 @@ def _live(env: Any, shim: Any, plain: Any, episodes: int, quick: bool, record: b
     mirror = mujoco.MjData(m)
     pid, pid_plain = PIDController.from_env(env), PIDController.from_env(plain)
     clock = time.perf_counter_ns
-    out: dict[str, list] = {k: [] for k in ("mj", "outer", "inner", "plain", "status", "phase", "t", "shim")}
+    out: dict[str, list] = {k: [] for k in ("mj", "outer", "inner", "plain", "status", "phase", "t", "shim", "sf_free")}
     noop = _noop_shim()
     rec: list[dict[str, Any]] = []
     max_steps = None
@@ -236,6 +239,15 @@ def _live(env: Any, shim: Any, plain: Any, episodes: int, quick: bool, record: b
                 rec[-1]["u"] = np.array(sf["u_safe"], float)
                 rec[-1]["status"] = sf["qp_status"]
             done = term or trunc
+            # Freeing results: the env's own info (7 arrays) is freed outside the timed windows,
+            # as the unfiltered twin's is; freeing the filter's info["safety_filter"] is the
+            # filter's cost, timed here and added to its step.
+            del sf
+            own = info.pop("safety_filter")
+            del info
+            t5 = clock()
+            del own
+            out["sf_free"].append((clock() - t5) / 1e3)
             steps += 1
             if max_steps is not None and steps >= max_steps:
                 break
@@ -334,13 +346,14 @@ def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), ba
         mj = np.asarray(live["mj"])
         ref = float(np.median(mj))
         shim_us = float(np.median(live["shim"]))
-        filt = np.asarray(live["outer"]) - np.asarray(live["inner"]) - shim_us
+        filt = np.asarray(live["outer"]) - np.asarray(live["inner"]) - shim_us + np.asarray(live["sf_free"])
         st = np.asarray(live["status"])
         ph = np.asarray(live["phase"])
         act = np.isin(st, ACTIVE_STATUSES)
         run: dict[str, Any] = {
             "mj_step_median_us": ref,
             "timing_shim_us": shim_us,
+            "info_free_us": float(np.median(live["sf_free"])),
             "status_counts": {s: int(c) for s, c in zip(*np.unique(st, return_counts=True))},
             "live": {
                 "mj_step": _stats(mj, ref),
@@ -414,7 +427,8 @@ def format_table(res: dict[str, Any]) -> str:
         win = run.get("qp_active_window_s")
         counts = {str(k): v for k, v in run["status_counts"].items()}
         lines.append(f"### {key} (mj_step median {run['mj_step_median_us']:.2f} µs; timing shim "
-                     f"{run.get('timing_shim_us', 0.0):.2f} µs subtracted from the filter step; statuses {counts}"
+                     f"{run.get('timing_shim_us', 0.0):.2f} µs subtracted from the filter step, freeing "
+                     f"info[\"safety_filter\"] {run.get('info_free_us', 0.0):.2f} µs added; statuses {counts}"
                      + (f"; QP active between {win[0]:.2f} s and {win[1]:.2f} s)" if win else ")"))
         lines.append("")
         lines.append(HEADER)
