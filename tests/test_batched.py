@@ -184,6 +184,34 @@ def test_compiled_path_with_predictive_eso_equals_python_path():
         np.testing.assert_allclose(z1, z0, atol=1e-9)
 
 
+def test_compiled_path_with_the_hold_start_equals_python_path():
+    # start="hold": the hold torque is computed in Python between the compiled call and the
+    # observer period (FastStep._rare, then obs_step), which the default start never exercises
+    env_kw = dict(reference_start=0.5, reference_duration=1.0, episode_duration=1.5)
+    res = []
+    for kernels in (False, True):
+        env = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0", **env_kw), kernels=kernels,
+                                 start="hold", omega=150.0, max_hold_time=0.8)
+        assert env.kernels is kernels
+        pid = PIDController.from_env(env)
+        obs, _ = env.reset(seed=0)
+        rows = []
+        done = False
+        while not done:
+            a, _ = pid.predict(obs)
+            obs, _, term, trunc, info = env.step(a)
+            sf = info["safety_filter"]
+            rows.append((sf["u_safe"], sf["z_hat"], sf["qp_status"], sf["phase"]))
+            done = term or trunc
+        res.append(rows)
+    assert len(res[0]) == len(res[1])
+    assert "hold" in {r[2] for r in res[1]} and "active" in {r[3] for r in res[1]}
+    for (u0, z0, s0, p0), (u1, z1, s1, p1) in zip(*res):
+        assert (s0, p0) == (s1, p1)
+        np.testing.assert_allclose(u1, u0, atol=1e-8)
+        np.testing.assert_allclose(z1, z0, atol=1e-9)
+
+
 def test_batched_filter_equals_single_filters():
     n_envs, lag = 3, (0, 1500, 3000)
     tmpl = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"))
