@@ -107,6 +107,7 @@ class FilterConfig:
     | mass_matrix_at | – | M⁻¹u of the ESO at the measured q ("measured", eq. 11) or at ẑ1 |
     | mu1, mu2 | kg·m² | bounds of M(q) eigenvalues (Property 1), used by the PESO bound eq. 26 |
     | report_timing | – | put the measured QP time in info (False: 0.0, so that info is deterministic, e.g. for check_env) |
+    | allow_unstable_predictor | – | with an input delay, accept ω·l_p beyond the predictive ESO's stability limit (`observer.peso_delay_margin`, ≈ 0.41/ω for β = (3, 3, 1)): the observer then diverges; only for reproducing the paper's delay grid (default: ValueError at construction) |
     | margin_rate | 1/s | the margin's envelope decays no faster than e^{−rate·t} (None: min(k1, k2); 0: off) |
     | accel_limit_scale | – | joint-limit rows (beyond the paper): |q̈̂| ≤ scale·q̈max with q̈̂ = M⁻¹u + ẑ3 + β2ω²z̃1; 0 disables all joint-limit rows |
     | velocity_limit_scale | – | and the velocity CBF d/dt ẑ2 ≤ gain·(scale·q̇max − ẑ2) (and its mirror); 0 disables it |
@@ -140,6 +141,7 @@ class FilterConfig:
     velocity_limit_gain: float = 10.0
     margin_rate: float | None = None
     report_timing: bool = True
+    allow_unstable_predictor: bool = False
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -176,6 +178,9 @@ class FilterConfig:
             raise ValueError(f"FilterConfig.report_timing must be true or false, got {self.report_timing!r}")
         if not isinstance(self.observe_estimates, bool):
             raise ValueError(f"FilterConfig.observe_estimates must be true or false, got {self.observe_estimates!r}")
+        if not isinstance(self.allow_unstable_predictor, bool):
+            raise ValueError("FilterConfig.allow_unstable_predictor must be true or false, "
+                             f"got {self.allow_unstable_predictor!r}")
         s(self, "mass_matrix_at", _choice("mass_matrix_at", self.mass_matrix_at, MASS_MATRIX_AT))
         s(self, "mu1", _float("mu1", self.mu1, positive=True))
         s(self, "mu2", _float("mu2", self.mu2, positive=True))

@@ -400,7 +400,8 @@ class PredictiveESO(ESO):
     plant at t + l_p). With ``delay=0`` it is exactly the :class:`ESO`.
 
     Stability: the predictor closes the observer loop through the delay, so ω·l_p must stay below
-    ≈ 0.41 for β = (3, 3, 1) (:func:`peso_delay_margin`; a RuntimeWarning is issued otherwise).
+    ≈ 0.41 for β = (3, 3, 1) (:func:`peso_delay_margin`; a RuntimeWarning is issued otherwise, and
+    `ESOCBFSafetyFilter` refuses such a config unless ``allow_unstable_predictor``).
 
     Parameters are those of :class:`ESO` plus ``delay`` (s, ≥ 0). It must be a multiple of dt to
     within 1e-9 s, else ValueError — unless ``round_delay=True``, which rounds L to the nearest

@@ -664,11 +664,14 @@ def run_case(case: Case, out_dir: str) -> dict[str, Any]:
                 raise ValueError(f"env q0 {np.round(base.unwrapped.q0, 6).tolist()} differs from the config's q0 "
                                  f"{list(case.q0)}")
             filt = None
+            # the paper's delay grid includes ω·l_p beyond the PESO's stability limit: run it (it
+            # diverges, and the RuntimeWarning is recorded) instead of refusing the config
+            fcfg = FilterConfig.from_dict({**case.filter, "allow_unstable_predictor": True})
             if case.controller == "eso_cbf":
-                filt = ESOCBFSafetyFilter(base, FilterConfig.from_dict(case.filter))
+                filt = ESOCBFSafetyFilter(base, fcfg)
                 ctrl = filt
             else:
-                ctrl = make_baseline(case.controller, base, FilterConfig.from_dict(case.filter))
+                ctrl = make_baseline(case.controller, base, fcfg)
             guard = CrashGuard(ctrl)
             env = Recorder(guard)
             pid = PIDController.from_env(env, decoupled=case.pid_decoupled)

@@ -96,7 +96,7 @@ from esocbf_gym.margins import (
     sound_error_table,
     zero_margin_table,
 )
-from esocbf_gym.observer import ESO, PredictiveESO
+from esocbf_gym.observer import ESO, PredictiveESO, peso_delay_margin
 from esocbf_gym.qp import SafetyQP
 from esocbf_gym.robust import RobustSphereBarrier, second_order_lipschitz
 from esocbf_gym.robot_model import PinocchioRobotModel, RobotModel
@@ -233,6 +233,15 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         beta = cfg.beta
 
         if delay > 0:
+            limit = peso_delay_margin(self.omega, beta)
+            bad = np.flatnonzero(delay >= limit)
+            if bad.size and not cfg.allow_unstable_predictor:
+                raise ValueError(
+                    f"FilterConfig.omega / delay: with an input delay of {delay:g} s the predictive ESO is "
+                    f"unstable on joints {bad.tolist()} (ω·l_p must stay below the limit of "
+                    f"observer.peso_delay_margin: l_p < {np.round(limit[bad], 5).tolist()} s, i.e. "
+                    f"ω < {np.round(self.omega[bad] * limit[bad] / delay, 2).tolist()} rad/s there); lower omega, "
+                    "or set allow_unstable_predictor=True to run the diverging observer anyway")
             self.observer = PredictiveESO(self.omega, beta, self.dt, delay, discretization=cfg.discretization,
                                           robot_model=robot_model)
         else:

@@ -199,6 +199,17 @@ def test_nan_observation_mid_episode_is_returned_then_rejected_before_use(kernel
     np.testing.assert_array_equal(env.observer.z_hat, z_before)  # nothing computed from it
 
 
+def test_unstable_predictive_eso_is_refused_at_construction():
+    # ω = 40 rad/s with l_p = 15 ms: ω·l_p = 0.6 > 0.41, the PESO of eq. 22 diverges
+    env_kw = _short(action_delay=0.015)
+    with pytest.raises(ValueError, match=r"omega / delay.*unstable on joints \[0, 1, 2, 3, 4, 5, 6\]"):
+        _filtered(env_kw, omega=40.0)
+    with pytest.warns(RuntimeWarning, match="stability limit"):
+        env = _filtered(env_kw, omega=40.0, allow_unstable_predictor=True)
+    assert env.observer.delay_steps == 15
+    _filtered(env_kw)  # the paper's ω1 (≤ 20 rad/s) is stable at 15 ms
+
+
 def test_filter_keeps_its_own_copy_of_the_measurement():
     env = _filtered(_short())
     obs, _ = env.reset(seed=0)
