@@ -3,14 +3,15 @@ is installed and the configuration allows it).
 
 Same arithmetic as the filter's Python path, in one compiled call per step
 (`esocbf_gym._kernels.fast_step`, before env.step): the checks of q_k and of the action (n finite
-values), ``pre_kernel`` (innovation, margin at step k, model terms at (ẑ1, a), barrier +
+values), ``pre_kernel`` (innovation, margin at step k, model terms (kinematics at (ẑ1, a), M at the measurement), barrier +
 joint-limit rows, braking torque, start-phase tests), the start phase's exit test, the clipped
 nominal or ``qp_step`` (box projection, exact one-row sweep, exact dual active set; anything it
 cannot certify goes to the filter's own `SafetyQP`, i.e. PIQP / relaxation / brake) timed inside
 the compiled code with the clock of ``time.perf_counter`` (``solve_time_s``), then the ESO /
 predictive-ESO period with (q_k, u_k) — eq. 11 needs the measurement the action was chosen on,
-not the next one — with M(q_k)⁻¹u from a second mass matrix at the measurement, or from the
-factor at ẑ1 with ``mass_matrix_at="estimate"``. After env.step only the next q is copied out of
+not the next one — with M⁻¹u from the one factorisation of the step: M at the measurement q_k (z_p
+for the predictive ESO), the M(z1) that eq. 11 and the barrier's ḡ (eq. 15) both write, or at ẑ1
+with ``mass_matrix_at="estimate"``. After env.step only the next q is copied out of
 the observation (and checked by the next call). Everything the kernels touch lives in one float64
 block (``S``: offsets, chain parameters, constants, arena, the observer's own vector and matrix,
 the PESO history), so `info`, the start phase and the observer read exactly what the kernels
@@ -126,13 +127,16 @@ class FastStep:
                 C["qlim"][1] = filt._qd_lim
                 use_v = 1.0
         C["scal"][:] = (cfg.k1, cfg.k2, cfg.brake_gain, filt.qp.feas_tol, 1.0 if cfg.fast_path else 0.0,
-                        filt.qp.fast_path_max_rows, cfg.velocity_limit_gain, use_q, use_v)
+                        filt.qp.fast_path_max_rows, cfg.velocity_limit_gain, use_q, use_v,
+                        1.0 if cfg.mass_matrix_at == "measured" else 0.0)
         V = self.V
         self.terms = ModelTerms(M=V["M"], M_chol=(V["L"], True), Minv=V["Minv"], JMinv=V["JMinv"], G=V["G"],
                                 p=V["p"], J=V["J"], Jdot_v=V["Jdv"])
         self.A, self.b = V["A"], V["b"]
         self.h, self.psi1 = V["h"], V["psi1"]
-        self.mode = 2 if cfg.mass_matrix_at == "estimate" else 0
+        # the observer period solves with the factor pre_kernel left in L: M at the measurement
+        # (eq. 11/22) or, with mass_matrix_at="estimate", at ẑ1 (observer_kernel's mode 2)
+        self.mode = 2
         self.mtab = np.zeros((1, 3 + n))
         self.nohist = np.zeros((0, n))
         obs = filt.observer
@@ -178,7 +182,7 @@ class FastStep:
         """One filter step: one compiled call (`_kernels.fast_step`: the checks of q_k and the
         action, rows, QP and the observer period), env.step, the next measurement's copy (checked
         at the next step, as on the Python path). Anything unusual (an invalid action with
-        on_invalid_action="safe", M(ẑ1) not positive definite, no reset yet) goes to the
+        on_invalid_action="safe", M not positive definite, no reset yet) goes to the
         filter's Python path before anything was changed."""
         obs = self.obs
         k = filt._k
@@ -257,7 +261,7 @@ class FastStep:
         if r == kn.PRE_BAD_Q:
             filt._check_q(filt._q_k)  # raises, naming the joints
         if r == kn.PRE_NOT_PD or r == kn.PRE_BAD_ACTION or r == kn.PRE_BAD_Q:
-            # M(ẑ1) not positive definite, or an action that is not n finite values: the Python
+            # M not positive definite, or an action that is not n finite values: the Python
             # path reports it (its own check raises or, with on_invalid_action="safe", brakes)
             return None
         t0 = time.perf_counter()
@@ -291,6 +295,7 @@ def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
     else:
         qlim = qlim[:0]
     zero = np.zeros(n)
+    split = bool(C["scal"][9] > 0)
 
     def load(r: dict[str, Any]) -> None:
         obs.set_state(r["z"])
@@ -303,18 +308,15 @@ def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
         np.copyto(V["u"], r["u"])
         st["A"], st["b"] = V["A"].copy(), V["b"].copy()
 
-    def observer_measured() -> None:
-        kn.obs_step(fs.F, scratch, X, fs.offs, fs.P, hist, 0, 0)
-
-    def observer_estimate() -> None:
-        kn.obs_step(fs.F, scratch, X, fs.offs, fs.P, hist, 0, 2)
+    def observer() -> None:
+        kn.obs_step(fs.F, scratch, X, fs.offs, fs.P, hist, 0, fs.mode)
 
     def bound() -> None:
         kn.margin_at(fs.mtab, st["k"], mv)
 
     def model() -> None:
         kn.chain_terms(fs.P, obs._buf[:n], V["a"], V["M"], V["L"], V["Minv"], V["JMinv"], V["G"], V["p"], V["J"],
-                       V["Jdv"], V["W"])
+                       V["Jdv"], V["W"], V["q"], split)
 
     def rows() -> None:
         m = V["mvals"]
@@ -336,17 +338,17 @@ def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
             fs.qp.solve(V["u_nom"], fs.A, fs.b, brake=V["brake"])
 
     return {
-        "order": ["observer_measured", "observer_estimate", "bound", "model", "rows", "pre", "qp", "step_call"],
+        "order": ["observer", "bound", "model", "rows", "pre", "qp", "step_call"],
         "labels": {
-            "observer_measured": "observer update, M⁻¹u at measured q (2nd mass matrix)",
-            "observer_estimate": "observer update, M⁻¹u from the factor at ẑ1",
+            "observer": "observer update (M⁻¹u from the step's factor)",
             "bound": "bound (margin look-up)",
-            "model": "robot model terms (M, chol, M⁻¹, JM⁻¹, G, p, J, J̇v)",
+            "model": ("robot model terms (M, chol, M⁻¹, G at q_k; p, J, J̇v at ẑ1; JM⁻¹)" if split else
+                      "robot model terms (M, chol, M⁻¹, JM⁻¹, G, p, J, J̇v at ẑ1)"),
             "rows": "barrier + joint-limit rows",
             "pre": "fused call: innovation + margin + model + rows + brake",
             "qp": "QP solve",
             "step_call": "the step's one compiled call (fast_step): checks + fused call + QP + observer",
         },
-        "load": load, "observer_measured": observer_measured, "observer_estimate": observer_estimate,
+        "load": load, "observer": observer,
         "bound": bound, "model": model, "rows": rows, "pre": pre, "qp": qp, "step_call": step_call,
     }

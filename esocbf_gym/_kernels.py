@@ -146,11 +146,14 @@ class SerialChain:
         return np.concatenate(([float(n), float(fj)], rot.ravel(), trans.ravel(), axes.ravel(), mass,
                                lever.ravel(), inertia.ravel(), arm, g, ftrans)).astype(np.float64)
 
-    def compute(self, q, v, out: "ChainOut | None" = None) -> "ChainOut":
-        """All terms at (q, v) into ``out`` (allocated if None); for tests and scripts."""
+    def compute(self, q, v, out: "ChainOut | None" = None, q_dyn=None) -> "ChainOut":
+        """All terms at (q, v) into ``out`` (allocated if None), the dynamics at ``q_dyn`` if given
+        (as `PinocchioRobotModel.compute`); for tests and scripts."""
         out = ChainOut(self.n) if out is None else out
-        chain_terms(self.params, np.ascontiguousarray(q, float), np.ascontiguousarray(v, float),
-                    out.M, out.L, out.Minv, out.JMinv, out.G, out.p, out.J, out.Jdv, out.work)
+        q = np.ascontiguousarray(q, float)
+        qd = q if q_dyn is None else np.ascontiguousarray(q_dyn, float)
+        chain_terms(self.params, q, np.ascontiguousarray(v, float), out.M, out.L, out.Minv, out.JMinv,
+                    out.G, out.p, out.J, out.Jdv, out.work, qd, q_dyn is not None)
         return out
 
     def solve_mass(self, q, u) -> np.ndarray:
@@ -378,12 +381,16 @@ def _scratch(W, n):
 
 
 @nb.njit(**_JIT)
-def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W):
-    """Every model term at (q, v); returns False if M(q) is not positive definite."""
+def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W, qd, split):
+    """The model terms: kinematics p, J, J̇v at (q, v); dynamics M, its factor L, M⁻¹, G — and
+    so J M⁻¹ — at qd when ``split``, else at q. The filter passes q = ẑ1 and qd = the observer's
+    measurement (q_k, or z_p for the predictive ESO), the M(z1) of eqs. 11 and 15 (ḡ), so one
+    factorisation serves the barrier rows and the observer period. Returns False if M is not
+    positive definite."""
     n, fj, rot, trans, axes, mass, lever, inertia, arm, g, ftr = _unpack(P)
     R, org, zax, com = _work_views(W, n)
     S = _scratch(W, n)
-    _fk(n, rot, trans, axes, lever, q, R, org, zax, com, S)
+    _fk(n, rot, trans, axes, lever, qd if split else q, R, org, zax, com, S)
     _mass(n, mass, inertia, arm, R, org, zax, com, M, S)
     ok = _chol(M, L)
     if not ok:
@@ -427,6 +434,8 @@ def chain_terms(P, q, v, M, L, Minv, JMinv, G, p, J, Jdv, W):
         cy = rz * g[0] - rx * g[2]
         cz = rx * g[1] - ry * g[0]
         G[i] = -(zax[i, 0] * cx + zax[i, 1] * cy + zax[i, 2] * cz)
+    if split:  # the kinematics at q
+        _fk(n, rot, trans, axes, lever, q, R, org, zax, com, S)
     # end-effector point, Jacobian
     f = fj - 1
     for a in range(3):
@@ -1028,7 +1037,8 @@ def observer_kernel(F, buf, nxt, meas, u, minv_u, mode, P, W, hist, ptr, Lf):
     ``meas`` is q_k (ESO) — for the predictive ESO pass the measurement q_k and a history
     ``hist`` (L, n) with ring pointer ``ptr``: z_p = q_k + ẑ1 − ẑ1(k − L) replaces it (eq. 22) and
     the history advances. w = M(meas)⁻¹u from the chain model (mode 0), the given ``minv_u``
-    (mode 1) or a solve with the lower Cholesky factor ``Lf`` (mode 2: M at the estimate).
+    (mode 1) or a solve with the lower Cholesky factor ``Lf`` (mode 2: the factor pre_kernel
+    computed, at the measurement or, with mass_matrix_at="estimate", at ẑ1).
     Writes z_p into meas. Returns the new ring pointer, or −1 if M was not positive definite.
     """
     n = u.shape[0]
@@ -1116,9 +1126,10 @@ def arena_shapes(n: int, K: int, R: int) -> dict[str, tuple[int, ...]]:
 
 
 def const_shapes(n: int) -> dict[str, tuple[int, ...]]:
-    # scal: k1, k2, brake_gain, feas_tol, use_fast, max_fast, kv, use_qlim, use_vel
+    # scal: k1, k2, brake_gain, feas_tol, use_fast, max_fast, kv, use_qlim, use_vel, dynamics at
+    # the measurement (mass_matrix_at="measured")
     return {"ca": (n,), "cd": (n,), "rob_w": (n,), "lb": (n,), "ub": (n,), "span": (n,), "qlim": (2, n),
-            "scal": (9,)}
+            "scal": (10,)}
 
 
 def offsets(shapes: dict[str, tuple[int, ...]], names) -> np.ndarray:
@@ -1146,7 +1157,7 @@ def _v2(X, off, i, r, c):
 def pre_kernel(P, X, Cst, offs, zbuf, hist, ptr, mtab, k):
     """Model terms at (ẑ1, a), margin at step k, rows; returns a bit mask:
     1 = every barrier row meets Theorem 1's premise (ĥ > 0, ψ1 ≥ 0), 2 = clip(u_nom) meets the
-    barrier rows, 4 = M(ẑ1) is not positive definite (nothing else is valid then).
+    barrier rows, 4 = M is not positive definite (nothing else is valid then).
     offs: the arena offsets (len(ARENA_FIELDS) + 1 entries) then the constants' offsets."""
     n = int(P[0])
     na = NA
@@ -1207,7 +1218,15 @@ def pre_kernel(P, X, Cst, offs, zbuf, hist, ptr, mtab, k):
     mv[1] = md
     mv[2] = mdd
     vb = mrow[3:3 + n]
-    if not chain_terms(P, z1, a, M, L, Minv, JMinv, G, p, J, Jdv, W):
+    # the dynamics at the observer's measurement (the M(z1) of eqs. 11/15, z_p for eq. 22 —
+    # formed exactly as observer_kernel forms it), or with mass_matrix_at="estimate" at ẑ1
+    split = sc[9] > 0.0
+    qd = q
+    if split and Lh > 0:
+        qd = _v1(X, off, 29)  # "meas": obs_step rewrites it before it reads it
+        for i in range(n):
+            qd[i] = q[i] + (z1[i] - hist[ptr, i])
+    if not chain_terms(P, z1, a, M, L, Minv, JMinv, G, p, J, Jdv, W, qd, split):
         return 4
     qlim = _v2(X, off, 34, 3, n)
     if sc[7] > 0.0:
@@ -1346,7 +1365,7 @@ _A2 = nb.float64[:, ::1]
     _A1, _A1, _A1, nb.int64[::1], _A1, _A2, nb.int64, _A2, nb.int64, _A1, _A1, nb.int64), **_JIT)
 def fast_pre(P, X, Cst, offs, zbuf, hist, ptr, mtab, k, q, u_nom, active):
     """One filter step up to env.step: copies q_k and u_nom into the arena (15 if q_k, 13 if
-    u_nom is not n finite values, nothing written), pre_kernel (12: M(ẑ1) not positive definite), the start
+    u_nom is not n finite values, nothing written), pre_kernel (12: M not positive definite), the start
     phase's exit test (+16 when the phase ends at this step, +32 more when by max_hold_time),
     then the clipped nominal (start="pass": 10), 11 (start="hold": the caller computes it), or
     qp_step (its status; 9: the caller's SafetyQP). Returns (code, m(t_k), seconds spent choosing

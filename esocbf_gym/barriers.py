@@ -7,7 +7,8 @@ is evaluated at the observer's position estimate ẑ1 and shrinks the safe set b
     ĥ = ‖e‖² − (r + m)²,  e = p(ẑ1) − c                                          [m²]
 
 ĥ has relative degree 2 along the estimate model f̄, ḡ of Definition 5, whose position part is
-``a = ẑ2 + β1 ω∘z̃1`` and whose velocity part is ``ẑ3 + β2 ω²∘z̃1 + M(ẑ1)⁻¹ u``. With z̃1 frozen
+``a = ẑ2 + β1 ω∘z̃1`` and whose velocity part is ``ẑ3 + β2 ω²∘z̃1 + M(z1)⁻¹ u`` (z1 = q, the
+measurement: the filter passes M at q_k, or at z_p for the predictive ESO). With z̃1 frozen
 (the paper's f̄ takes the measured z̃1 as an input):
 
     ĥ̇   = L_f̄ ĥ     = 2 eᵀJa − 2 (r+m) ṁ                                          [m²/s]
@@ -136,8 +137,8 @@ def sphere_hocbf_rows(
     Args:
         p: (3,) end-effector point p(ẑ1), m.
         J: (3, n) translational Jacobian at ẑ1 (world-aligned), m/rad.
-        JMinv: (3, n) ``J M(ẑ1)⁻¹``, m/(rad·kg·m²) — i.e. maps torque (N·m) to point
-            acceleration (m/s²).
+        JMinv: (3, n) ``J(ẑ1) M(z1)⁻¹`` (M at the measurement, ḡ of eq. 15), m/(rad·kg·m²) —
+            i.e. maps torque (N·m) to point acceleration (m/s²).
         Jdot_a: (3,) ``J̇(ẑ1, a)·a``, m/s² (classical acceleration of the point at zero joint
             acceleration and joint velocity ``a``).
         a: (n,) ``ẑ2 + β1 ω∘z̃1``, the position part of f̄ (Definition 5), rad/s.

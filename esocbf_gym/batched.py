@@ -191,7 +191,7 @@ class BatchedSafetyFilter:
     def _python_path(self, i: int) -> None:
         t, V, s = self.template, self.V[i], int(self.status[i])
         if s == 12:
-            raise np.linalg.LinAlgError(f"environment {i}: M(ẑ1) is not positive definite")
+            raise np.linalg.LinAlgError(f"environment {i}: M is not positive definite")
         if s == 11:
             terms = t._fast.terms.__class__(M=V["M"], M_chol=(V["L"], True), Minv=V["Minv"], JMinv=V["JMinv"],
                                             G=V["G"], p=V["p"], J=V["J"], Jdot_v=V["Jdv"])

@@ -21,8 +21,8 @@ Measured (after a warm-up episode):
 * ``env.step + filter`` and ``env.step (no filter)``: the whole step a user sees, filtered and
   unfiltered (a second, unfiltered env stepped in lockstep);
 * the filter's parts, replayed on the recorded states of the episode (each call timed alone,
-  interleaved with ``mj_step``): observer update (M⁻¹u at the measured q — a second mass
-  matrix — and at the estimate), margin look-up, robot-model terms (M, M⁻¹, J M⁻¹, p, J, J̇v),
+  interleaved with ``mj_step``): observer update (M⁻¹u from the step's factorisation), margin
+  look-up, robot-model terms (M, M⁻¹, G at the measurement, p, J, J̇v at ẑ1, J M⁻¹),
   barrier + joint-limit rows, QP solve, and on the compiled path the step's one compiled call
   (``fast_step``: checks, model, rows, QP, observer period);
 * optionally the batched filter (`esocbf_gym.batched`) per environment for N environments.

@@ -104,7 +104,7 @@ class FilterConfig:
     | max_hold_time | s | the hold ends by then even if ĥ(x̂) ≤ 0 (reported) |
     | on_invalid_action | – | "raise" (ValueError) or "safe" (replace by the braking torque) |
     | observe_estimates | – | append ẑ2 and ẑ3 to the observation |
-    | mass_matrix_at | – | M⁻¹u of the ESO at the measured q ("measured", eq. 11) or at ẑ1 |
+    | mass_matrix_at | – | where M(q), M⁻¹ and G are evaluated, for the barrier rows' input matrix (ḡ of eq. 15) and the observer's M⁻¹u (eq. 11) alike: "measured" = at the observer's measurement q_k (z_p for the predictive ESO, eq. 22), as the paper's M(z1) (one factorisation per step); "estimate" = at ẑ1, like the kinematics (p, J, J̇v are always at ẑ1) |
     | mu1, mu2 | kg·m² | bounds of M(q) eigenvalues (Property 1), used by the PESO bound eq. 26 |
     | report_timing | – | put the measured QP time in info (False: 0.0, so that info is deterministic, e.g. for check_env) |
     | allow_unstable_predictor | – | with an input delay, accept ω·l_p beyond the predictive ESO's stability limit (`observer.peso_delay_margin`, ≈ 0.41/ω for β = (3, 3, 1)): the observer then diverges; only for reproducing the paper's delay grid (default: ValueError at construction) |

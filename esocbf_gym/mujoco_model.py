@@ -416,15 +416,21 @@ class MuJoCoRobotModel:
         np.take(self._jacp, self.dof_adr, axis=1, out=out)
 
     # ----------------------------------------------------------------------------- hot path
-    def compute(self, q: ArrayLike, v: ArrayLike) -> ModelTerms:
-        """All model terms at (q, v) (rad, rad/s) in one pass; see :class:`ModelTerms`.
+    def compute(self, q: ArrayLike, v: ArrayLike, q_dyn: ArrayLike | None = None) -> ModelTerms:
+        """All model terms at (q, v) (rad, rad/s) in one pass; see :class:`ModelTerms`. M, its
+        factor, M⁻¹ and G (so J M⁻¹) at ``q_dyn`` if given (as `PinocchioRobotModel.compute`).
 
         The returned object and its arrays are owned by the model and overwritten by the next call."""
         q = self._vec(q, "q")
         v = self._vec(v, "v")
+        if q_dyn is not None:
+            self._kinematics(self._vec(q_dyn, "q_dyn"))
+            self._mass_into()
+            self._gravity_into(self._G)
         self._kinematics(q)
-        self._mass_into()
-        self._gravity_into(self._G)
+        if q_dyn is None:
+            self._mass_into()
+            self._gravity_into(self._G)
         np.copyto(self._p, self._ee_point())
         self._jacobian_into(self._J)
         self._drift(v)

@@ -91,8 +91,9 @@ class RobotModel(Protocol):
 
     n: int
 
-    def compute(self, q: ArrayLike, v: ArrayLike) -> ModelTerms:
-        """All terms at (q, v) in one pass; the result's buffers are reused by the next call."""
+    def compute(self, q: ArrayLike, v: ArrayLike, q_dyn: ArrayLike | None = None) -> ModelTerms:
+        """All terms at (q, v) in one pass — M, its factor, M⁻¹, G (and so J M⁻¹) at ``q_dyn``
+        when given; the result's buffers are reused by the next call."""
         ...
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
@@ -249,17 +250,21 @@ class PinocchioRobotModel:
             raise np.linalg.LinAlgError(f"M(q) is not positive definite (dpotrf info={info})")
 
     # ----------------------------------------------------------------------------- hot path
-    def compute(self, q: ArrayLike, v: ArrayLike) -> ModelTerms:
+    def compute(self, q: ArrayLike, v: ArrayLike, q_dyn: ArrayLike | None = None) -> ModelTerms:
         """All model terms at (q, v) (rad, rad/s) in one pass; see :class:`ModelTerms`.
 
+        ``q_dyn`` (rad), if given, is where the dynamics M, its factor, M⁻¹ and G — and so J M⁻¹ —
+        are evaluated instead of q: the filter passes q = ẑ1 for the barrier's kinematics and
+        q_dyn = the observer's measurement, the M(z1) of eqs. 11 and 15.
         The returned object and its arrays are owned by the model and overwritten by the next call.
         ``v`` only enters ``Jdot_v`` (for the barrier, v = a = ẑ2 + β1ω∘z̃1, DESIGN.md).
         """
         pin, model, data, b = self._pin, self._model, self._data, self._b
         q = self._vec(q, "q")
         v = self._vec(v, "v")
-        self._mass_into(q)
-        np.copyto(b.G, pin.computeGeneralizedGravity(model, data, q))
+        qd = q if q_dyn is None else self._vec(q_dyn, "q_dyn")
+        self._mass_into(qd)
+        np.copyto(b.G, pin.computeGeneralizedGravity(model, data, qd))
         # Kinematics last: crba/gravity passes reuse parts of Data, the frame quantities below read
         # data.oMi, data.v and data.a, which this call sets (a with zero joint acceleration).
         pin.forwardKinematics(model, data, q, v, b.zero)

@@ -8,7 +8,10 @@ else: never the simulator's velocities or disturbance.
 Per step (control period dt)
 ----------------------------
 1. u_nom ← the action (N·m), checked for shape and finiteness;
-2. robot terms at the estimate: p(ẑ1), J(ẑ1), J(ẑ1)M(ẑ1)⁻¹, J̇(ẑ1, a)·a with a = ẑ2 + β1ω∘z̃1;
+2. robot terms: kinematics at the estimate, p(ẑ1), J(ẑ1), J̇(ẑ1, a)·a with a = ẑ2 + β1ω∘z̃1;
+   dynamics M, M⁻¹, G at the measurement q_k (z_p with the predictive ESO): the M(z1)⁻¹ of ḡ
+   (eq. 15) and of eq. 11, one factorisation for the rows and the observer
+   (`FilterConfig.mass_matrix_at="estimate"`: at ẑ1);
 3. one HOCBF row per obstacle: ĥ = ‖p(ẑ1) − c‖² − (r + m(t))² (eq. 28), row of eq. 21;
    the margin m(t) is tabulated at reset with ṁ, m̈, which enter ĥ̇ and ĥ̈ as
    ĥ̇ ∋ −2(r+m)ṁ and ĥ̈ ∋ −2ṁ² − 2(r+m)m̈;
@@ -55,7 +58,7 @@ passes, which is reported in info as `hold_expired`):
 Fallbacks
 ---------
 An infeasible QP is re-solved with a slack (status "relaxed"); if that fails too, or the inputs
-are not finite, the braking torque u = G(ẑ1) − M(ẑ1)·brake_gain·ẑ2 (clipped) is applied
+are not finite, the braking torque u = G − M·brake_gain·ẑ2 (clipped; M, G as in step 2) is applied
 ("fallback_brake"). No solver error escapes mid-episode.
 
 Observations: the filter copies the joint positions of each observation. If they are not n
@@ -277,6 +280,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
                            slack_weight=cfg.slack_weight)
         self._horizon_steps = max(2, int(round(horizon_s / self.dt)) + 1)
         self._sound = cfg.margin == "sound"
+        self._dyn_at_measurement = cfg.mass_matrix_at == "measured"
         self._beta1_omega = beta[0] * self.omega
         self._beta2_omega2 = beta[1] * self.omega**2
         self._beta1sq_omega2 = beta[0] ** 2 * self.omega**2
@@ -429,7 +433,10 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             rows = self.robust_barrier.rows(terms.p, terms.J, terms.JMinv, terms.Jdot_v, z2, z3, vel_b, dist_b)
         else:
             a = z2 + self._beta1_omega * z1_err
-            terms = self.model.compute(z1, a)
+            # kinematics at the estimate (ĥ(x̂)); M, M⁻¹ and G at the observer's measurement: the
+            # M(z1) of ḡ (eq. 15) and of eq. 11 (z_p, eq. 22), one factorisation for both
+            q_dyn = self.observer.predict_measurement(self._q_k) if self._dyn_at_measurement else None
+            terms = self.model.compute(z1, a) if q_dyn is None else self.model.compute(z1, a, q_dyn=q_dyn)
             rows = self.barrier.rows(terms.p, terms.J, terms.JMinv, terms.Jdot_v, a, acc_drift, m, m_dot, m_ddot)
 
         if self._phase == "start":
@@ -452,9 +459,8 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
         obs, reward, terminated, truncated, info = self.env.step(u)
         q_next = self._raw_q(obs)  # checked where it is used: at the start of the next step
-        minv_u = None
-        if cfg.mass_matrix_at == "estimate" or (self._sound and cfg.mass_matrix_at == "measured"):
-            minv_u = terms.solve(u)
+        # M⁻¹u of eq. 11/22 from the step's factor (at the measurement, or at ẑ1 with "estimate")
+        minv_u = None if (self._sound and cfg.mass_matrix_at == "estimate") else terms.solve(u)
         self.observer.update(self._q_k, u, minv_u=minv_u)
         self._q_k = q_next
         self._k += 1
@@ -615,7 +621,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             c.set_state(o.z_hat)
             return c
 
-        obs_m, obs_e = clone(), clone()
+        obs_c = clone()
 
         def load(r: dict[str, Any]) -> None:
             self.observer.set_state(r["z"])
@@ -626,24 +632,22 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             st["z1_err"] = self.observer.innovation(r["q"])
             st["a"] = z[1] + self._beta1_omega * st["z1_err"]
             st["drift"] = z[2] + self._beta2_omega2 * st["z1_err"]
-            st["terms"] = self.model.compute(z[0], st["a"])
+            st["q_dyn"] = self.observer.predict_measurement(r["q"]) if self._dyn_at_measurement else None
+            st["terms"] = self.model.compute(z[0], st["a"], q_dyn=st["q_dyn"])
             st["margin"] = self._margins.at(r["k"])
             st["rows"] = self.barrier.rows(st["terms"].p, st["terms"].J, st["terms"].JMinv, st["terms"].Jdot_v,
                                            st["a"], st["drift"], *st["margin"][:3])
             st["Ab"] = self._stack_rows(st["rows"], st["terms"], z[1], st["drift"])
 
-        def observer_measured() -> None:
-            obs_m.update(st["q"], st["u"])
-
-        def observer_estimate() -> None:
-            obs_e.update(st["q"], st["u"], minv_u=st["terms"].solve(st["u"]))
+        def observer() -> None:
+            obs_c.update(st["q"], st["u"], minv_u=st["terms"].solve(st["u"]))
 
         def bound() -> None:
             self._margins.at(st["k"])
 
         def model() -> None:
             z = self.observer.z_hat
-            self.model.compute(z[0], st["a"])
+            self.model.compute(z[0], st["a"], q_dyn=st["q_dyn"])
 
         def rows() -> None:
             t = st["terms"]
@@ -659,18 +663,16 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self.qp.solve(st["u_nom"], A, b, brake=brake)
 
         return {
-            "order": ["observer_measured", "observer_estimate", "bound", "model", "rows", "qp"],
+            "order": ["observer", "bound", "model", "rows", "qp"],
             "labels": {
-                "observer_measured": "observer update, M⁻¹u at measured q (2nd crba)",
-                "observer_estimate": "observer update, M⁻¹u from the factor at ẑ1",
+                "observer": "observer update (M⁻¹u from the step's factor)",
                 "bound": "bound (margin look-up)",
                 "model": "robot model terms (M, M⁻¹, JM⁻¹, p, J, J̇v)",
                 "rows": "barrier + joint-limit rows",
                 "qp": "QP solve (incl. brake torque)",
             },
             "load": load,
-            "observer_measured": observer_measured,
-            "observer_estimate": observer_estimate,
+            "observer": observer,
             "bound": bound,
             "model": model,
             "rows": rows,

@@ -39,6 +39,45 @@ def test_serial_chain_matches_pinocchio():
         assert _rel_err(ch.solve_mass(q, u), rm.solve_mass(q, u)) <= 1e-10
 
 
+def test_split_terms_take_the_dynamics_at_q_dyn_and_the_kinematics_at_q():
+    # the filter's model call: p, J, J̇v at ẑ1, M, M⁻¹, G at the measurement (eqs. 11 and 15's M(z1))
+    rm = PinocchioRobotModel.from_mjcf(MODEL_PATH, "ee")
+    ch = kn.SerialChain(rm.pinocchio_model, rm._fid)
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        q, qd = rng.uniform(-2.8, 2.8, 7), rng.uniform(-2.8, 2.8, 7)
+        v = rng.normal(0, 2, 7)
+        kin, dyn = rm.compute(q, v).copy(), rm.compute(qd, v).copy()
+        t = rm.compute(q, v, q_dyn=qd)
+        o = ch.compute(q, v, q_dyn=qd)
+        for got in ((o.M, o.Minv, o.G, o.p, o.J, o.Jdv, o.JMinv), (t.M, t.Minv, t.G, t.p, t.J, t.Jdot_v, t.JMinv)):
+            for x, ref in zip(got, (dyn.M, dyn.Minv, dyn.G, kin.p, kin.J, kin.Jdot_v, kin.J @ dyn.Minv)):
+                assert _rel_err(x, ref) <= 1e-10
+        u = rng.normal(0, 20, 7)
+        assert _rel_err(t.solve(u), np.linalg.solve(dyn.M, u)) <= 1e-10
+
+
+@pytest.mark.parametrize("kernels", [True, False])
+@pytest.mark.parametrize("delay", [0.0, 0.005])
+def test_filter_takes_the_mass_matrix_at_the_measurement(kernels, delay):
+    # ḡ = [0; M(z1)⁻¹] of eq. 15 with z1 = q (z_p with a delay, eq. 22): the rows' M⁻¹ and the
+    # observer's input term use M at the measurement, the barrier's kinematics ẑ1
+    env = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0", action_delay=delay), kernels=kernels)
+    assert env.kernels is kernels
+    pid = PIDController.from_env(env)
+    obs, _ = env.reset(seed=0)
+    rm = PinocchioRobotModel.from_mjcf(MODEL_PATH, "ee")
+    for _ in range(400):
+        q_k, z = env._q_k.copy(), env.observer.z_hat.copy()
+        meas = env.observer.predict_measurement(q_k)
+        obs, *_ = env.step(pid.predict(obs)[0])
+    terms = env._fast.terms if kernels else env.model._terms
+    assert np.max(np.abs(z[0] - meas)) > 1e-6  # the two points differ
+    np.testing.assert_allclose(terms.M, rm.mass_matrix(meas), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(terms.J, rm.ee_jacobian(z[0]), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(terms.G, rm.gravity(meas), rtol=1e-12, atol=1e-12)
+
+
 _MIXED_AXES_MJCF = """<mujoco model="mixed_axes">
   <compiler angle="radian"/>
   <default><joint armature="0.05" damping="0"/></default>

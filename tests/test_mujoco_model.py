@@ -66,6 +66,18 @@ def test_against_pinocchio(mjm, pin, configs):
         np.testing.assert_allclose(mjm.solve_mass(q, b.G), np.linalg.solve(b.M, b.G), rtol=0, atol=TOL)
 
 
+def test_split_compute_against_pinocchio(mjm, pin, configs):
+    """compute(q, v, q_dyn): dynamics (M, G, M⁻¹) at q_dyn, kinematics at q, as Pinocchio's."""
+    qs, vs = configs
+    for q, qd, v in zip(qs, qs[::-1], vs):
+        a = mjm.compute(q, v, q_dyn=qd).copy()
+        b = pin.compute(q, v, q_dyn=qd).copy()
+        for name in ("M", "G", "p", "J", "Jdot_v", "Minv", "JMinv"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=TOL, err_msg=name)
+        np.testing.assert_allclose(a.M, mjm.mass_matrix(qd), rtol=0, atol=TOL)
+        np.testing.assert_allclose(a.J, mjm.ee_jacobian(q), rtol=0, atol=TOL)
+
+
 def test_drift_against_finite_differences(mjm, configs):
     """J̇(q, v)·v = d/dε J(q + εv)·v at ε = 0 (central difference, O(ε²) ≈ 1e-12)."""
     eps = 1e-6
