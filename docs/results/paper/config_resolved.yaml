@@ -1,11 +1,11 @@
 meta:
-  command: esocbf-gym reproduce --out /tmp/lead/paper --workers 2 --docs docs/results/paper
+  command: esocbf-gym reproduce --out /tmp/lead/paper2 --workers 2 --docs docs/results/paper
   quick: false
   workers: 2
-  out: /tmp/lead/paper
-  date: 2026-12-12 21:24:45 UTC
+  out: /tmp/lead/paper2
+  date: 2026-12-13 00:39:17 UTC
   git:
-    commit: fd4597034de3eef1cad9696fbf7a2349c82cb8d3
+    commit: 9080fc3473ff4ebde20e9f9a3958b5b262f368d8
     modified_tracked_files: []
   versions:
     python: 3.11.7
@@ -18,7 +18,7 @@ meta:
     gymnasium: 1.4.0
     matplotlib: 3.11.2
   cpu_count: 2
-  wall_time_runs_s: 92.36332032900009
+  wall_time_runs_s: 49.08561993100011
 configs:
 - file: /work/main/configs/paper_eso.yaml
   section: eso
@@ -89,6 +89,7 @@ configs:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   paper:
     omegas:
     - - 20.0
@@ -280,6 +281,7 @@ configs:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   paper:
     omegas:
     - - 20.0
@@ -560,6 +562,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -660,6 +663,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -760,6 +764,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -860,6 +865,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -960,6 +966,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -1060,6 +1067,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -1161,6 +1169,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -1256,6 +1265,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -1357,6 +1367,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -1457,6 +1468,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -1557,6 +1569,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -1657,6 +1670,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -1757,6 +1771,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -1857,6 +1872,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -1958,6 +1974,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -2053,6 +2070,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -2154,6 +2172,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -2261,6 +2280,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -2368,6 +2388,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -2475,6 +2496,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -2582,6 +2604,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -2689,6 +2712,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -2796,6 +2820,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -2903,6 +2928,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -3010,6 +3036,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -3117,6 +3144,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -3224,6 +3252,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -3324,6 +3353,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -3424,6 +3454,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -3524,6 +3555,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -3624,6 +3656,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -3724,6 +3757,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -3831,6 +3865,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -3931,6 +3966,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -4031,6 +4067,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -4131,6 +4168,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -4231,6 +4269,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -4331,6 +4370,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -4438,6 +4478,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -4545,6 +4586,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -4652,6 +4694,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -4759,6 +4802,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -4866,6 +4910,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -4973,6 +5018,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -5080,6 +5126,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -5187,6 +5234,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -5294,6 +5342,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -5401,6 +5450,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -5508,6 +5558,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
@@ -5615,6 +5666,7 @@ cases:
     velocity_limit_gain: 10.0
     margin_rate: null
     report_timing: true
+    allow_unstable_predictor: false
   q0:
   - 0.0
   - -0.785398163397448
