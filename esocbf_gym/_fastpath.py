@@ -68,9 +68,9 @@ class FastStep:
     """Compiled per-step path bound to one filter (built by the filter's constructor)."""
 
     # slots: the step reads ~15 attributes, each a little faster from a slot than from a dict
-    __slots__ = ("A", "Cst", "F", "K", "P", "R", "S", "V", "X", "b", "chain", "coff", "dt", "h", "hi", "hist", "kn",
-                 "lo", "meas", "mode", "mtab", "n", "nohist", "obs", "observe_estimates", "off", "offs", "peso",
-                 "psi1", "q_slice", "qp", "report_timing", "run", "start_hold", "terms", "u")
+    __slots__ = ("A", "Cst", "F", "K", "P", "R", "S", "V", "X", "b", "chain", "coff", "dt", "env", "h", "hi", "hist",
+                 "kn", "lo", "meas", "mode", "mtab", "n", "nohist", "obs", "observe_estimates", "off", "offs", "peso",
+                 "psi1", "q_slice", "qp", "report_timing", "run", "st", "start_hold", "terms", "u", "z")
 
     def __init__(self, filt: Any) -> None:
         from esocbf_gym import _kernels as kn
@@ -147,6 +147,10 @@ class FastStep:
         self.observe_estimates = cfg.observe_estimates
         self.dt = filt.dt
         self.run = kn.fast_step
+        # the filter's step state (wrapper._StepState) and inner env, read by slot every step
+        self.st = filt._st
+        self.env = filt.env
+        self.z = obs._z
         self.u, self.meas = V["u"], V["meas"]
         self.start_hold = cfg.start == "hold"
         # the spec's q_from_obs is obs[..., joint_position_slice]: read the slice directly
@@ -185,7 +189,8 @@ class FastStep:
         on_invalid_action="safe", M not positive definite, no reset yet) goes to the
         filter's Python path before anything was changed."""
         obs = self.obs
-        k = filt._k
+        st = self.st
+        k = st.k
         if type(action) is not np.ndarray or action.dtype is not _F64:
             u_nom = filt._check_action(action)
             if u_nom is None:
@@ -193,22 +198,22 @@ class FastStep:
             action = u_nom
         ptr = obs._ptr if self.peso else 0
         try:
-            r, gamma, solve_time, p, dmax = self.run(self.S, self.mtab, filt._q_k, action, k, ptr,
-                                                     0 if filt._phase == "start" else 1, self.mode)
+            r, gamma, solve_time, p, dmax = self.run(self.S, self.mtab, st.q, action, k, ptr,
+                                                     0 if st.phase == "start" else 1, self.mode)
         except TypeError:  # before reset, or an array of another layout / shape: the checked copies
-            if filt._q_k is None:
+            if st.q is None:
                 return filt._python_step(action)  # raises ResetNeeded
-            filt._check_q(np.asarray(filt._q_k, dtype=float))
+            filt._check_q(np.asarray(st.q, dtype=float))
             u_nom = filt._check_action(action)
             if u_nom is None:
                 return filt._python_step(action)
             action = np.ascontiguousarray(u_nom)
-            r, gamma, solve_time, p, dmax = self.run(self.S, self.mtab, np.ascontiguousarray(filt._q_k, dtype=float),
-                                                     action, k, ptr, 0 if filt._phase == "start" else 1, self.mode)
+            r, gamma, solve_time, p, dmax = self.run(self.S, self.mtab, np.ascontiguousarray(st.q, dtype=float),
+                                                     action, k, ptr, 0 if st.phase == "start" else 1, self.mode)
         if r >= 16:
-            filt._phase = "active"
+            st.phase = "active"
             if r >= 48:
-                filt._hold_expired = True
+                st.hold_expired = True
             r &= 15
         if r < 3:
             status = _STATUS[r]
@@ -230,13 +235,13 @@ class FastStep:
             np.copyto(obs._zp, self.meas)
         obs.k += 1
         u_out = self.u.copy()  # env.step and info share it
-        o, reward, terminated, truncated, info = filt.env.step(u_out)
+        o, reward, terminated, truncated, info = self.env.step(u_out)
         qs = self.q_slice
         if qs is not None and type(o) is np.ndarray and o.dtype is _F64 and o.ndim == 1:
-            filt._q_k = o[qs].copy()
+            st.q = o[qs].copy()
         else:
-            filt._q_k = filt._raw_q(o)
-        filt._k = k = k + 1
+            st.q = filt._raw_q(o)
+        st.k = k = k + 1
         info["safety_filter"] = {
             "u_nom": action.copy(),
             "u_safe": u_out,
@@ -246,9 +251,9 @@ class FastStep:
             "gamma": gamma,
             "qp_status": status,
             "solve_time_s": solve_time if self.report_timing else 0.0,
-            "z_hat": obs._z.copy(),
-            "phase": filt._phase,
-            "hold_expired": filt._hold_expired,
+            "z_hat": self.z.copy(),
+            "phase": st.phase,
+            "hold_expired": st.hold_expired,
             "t": k * self.dt,
         }
         if self.observe_estimates:
