@@ -44,18 +44,26 @@ PAPER_OMEGA1 = (20.0, 10.0, 20.0, 10.0, 5.0, 5.0, 5.0)
 SOUND_PRESET = {"margin": "sound", "omega": 200.0, "delta": 203.0, "delta_d": 200.0, "k1": 20.0, "k2": 20.0}
 
 
-def _float(name: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
+def check_number(where: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
+    """``value`` as a finite float, else ValueError naming ``where`` (a bool is not a number);
+    shared by FilterConfig and the reproduction's config (esocbf_gym.reproduce)."""
+    if isinstance(value, bool):
+        raise ValueError(f"{where} must be a number, got {value!r}")
     try:
         out = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"FilterConfig.{name} must be a number, got {value!r}") from None
+        raise ValueError(f"{where} must be a number, got {value!r}") from None
     if not math.isfinite(out):
-        raise ValueError(f"FilterConfig.{name} must be finite, got {value!r}")
+        raise ValueError(f"{where} must be finite, got {value!r}")
     if positive and out <= 0.0:
-        raise ValueError(f"FilterConfig.{name} must be > 0, got {out}")
+        raise ValueError(f"{where} must be > 0, got {out}")
     if nonneg and out < 0.0:
-        raise ValueError(f"FilterConfig.{name} must be >= 0, got {out}")
+        raise ValueError(f"{where} must be >= 0, got {out}")
     return out
+
+
+def _float(name: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
+    return check_number(f"FilterConfig.{name}", value, positive=positive, nonneg=nonneg)
 
 
 def _vector(name: str, value: Any, *, positive: bool = False) -> tuple[float, ...]:

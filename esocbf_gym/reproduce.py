@@ -68,7 +68,7 @@ from typing import Any
 
 import numpy as np
 
-from esocbf_gym.config import FilterConfig
+from esocbf_gym.config import FilterConfig, check_number
 
 __all__ = [
     "ReproConfig",
@@ -105,20 +105,7 @@ def _mapping(data: Any, where: str, allowed: Sequence[str]) -> dict[str, Any]:
     return dict(data)
 
 
-def _num(where: str, v: Any, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(v, bool):
-        raise ValueError(f"{where} must be a number, got {v!r}")
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where} must be a number, got {v!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{where} must be finite, got {v!r}")
-    if positive and x <= 0:
-        raise ValueError(f"{where} must be > 0, got {x}")
-    if nonneg and x < 0:
-        raise ValueError(f"{where} must be >= 0, got {x}")
-    return x
+_num = check_number
 
 
 def _vec(where: str, v: Any, *, length: int | None = None, positive: bool = False,

@@ -222,7 +222,8 @@ def test_filter_keeps_its_own_copy_of_the_measurement():
 @pytest.mark.parametrize(
     "overrides, field",
     [({"omega": -1.0}, "omega"), ({"beta": (1, 1, 2)}, "beta"), ({"k1": 0}, "k1"), ({"margin": "tight"}, "margin"),
-     ({"margin": "sound"}, "delta_d"), ({"omegaa": 3}, "omegaa"), ({"start": "later"}, "start")],
+     ({"margin": "sound"}, "delta_d"), ({"omegaa": 3}, "omegaa"), ({"start": "later"}, "start"),
+     ({"k2": True}, "k2")],
 )
 def test_invalid_config_fails_at_construction(overrides, field):
     with pytest.raises(ValueError, match=field):
