@@ -82,6 +82,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -345,6 +346,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._q_hold: np.ndarray | None = None
         self._phase = "start"
         self._hold_expired = False
+        self._warned_start = False
 
     # ------------------------------------------------------------------ configuration
     def _set_obstacles(self, obstacles: Any) -> None:
@@ -414,6 +416,17 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if self._k > 0 and self._phase == "start" and not self._warned_start:
+            # checked here, not in step, so that the per-step path pays nothing for it
+            self._warned_start = True
+            warnings.warn(
+                f"ESOCBFSafetyFilter: the last episode ended after {self._k * self.dt:.3g} s still in the "
+                f"filter's start phase (start={self.config.start!r}), in which the barrier is not enforced; "
+                f"the margin had not decayed enough (or the nominal never met the rows) before "
+                f"max_hold_time={self.config.max_hold_time:g} s. For short episodes use a faster observer "
+                f"and margin envelope (e.g. configs/train_reach_filter.yaml) or a smaller max_hold_time. "
+                f"(Warned once per filter.)",
+                RuntimeWarning, stacklevel=2)
         obs, info = self.env.reset(seed=seed, options=options)
         if self._obstacles_from_spec:
             self._set_obstacles(self.env.unwrapped.safety_spec.obstacles)

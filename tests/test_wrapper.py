@@ -3,6 +3,7 @@ paper scenario's safety claims (issue 4)."""
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import gymnasium as gym
@@ -320,3 +321,27 @@ def test_hold_keeps_the_arm_in_place_under_the_disturbance():
     drift = np.linalg.norm(np.array(ps) - ps[0], axis=1)
     assert drift.max() < 0.01  # measured 6.6 mm (77 mm without the ESO disturbance compensation)
     assert drift[-1] < 1e-3
+
+
+def test_episode_ending_in_the_start_phase_warns_once_at_the_next_reset():
+    # A 0.3 s episode is far shorter than the ≈ 2.3 s the paper margin (ω1) needs to decay: the
+    # filter never leaves its start phase, i.e. never enforces the barrier; the user is told once.
+    env = _filtered(dict(episode_duration=0.3))
+    for episode in range(3):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            obs, _ = env.reset(seed=episode)
+        msgs = [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
+        assert len([m for m in msgs if "start phase" in m]) == (1 if episode == 1 else 0), msgs
+        done = False
+        while not done:
+            obs, _, term, trunc, info = env.step(np.zeros(7))
+            done = term or trunc
+        assert info["safety_filter"]["phase"] == "start"
+    relaxed = _filtered(dict(episode_duration=0.3), start="relaxed")
+    relaxed.reset(seed=0)
+    for _ in range(5):
+        relaxed.step(np.zeros(7))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        relaxed.reset(seed=1)
