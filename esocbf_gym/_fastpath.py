@@ -9,9 +9,9 @@ nominal or ``qp_step`` (box projection, exact one-row sweep, exact dual active s
 cannot certify goes to the filter's own `SafetyQP`, i.e. PIQP / relaxation / brake) timed inside
 the compiled code with the clock of ``time.perf_counter`` (``solve_time_s``), then the ESO /
 predictive-ESO period with (q_k, u_k) — eq. 11 needs the measurement the action was chosen on,
-not the next one — with M⁻¹u from the one factorisation of the step: M at the measurement q_k (z_p
-for the predictive ESO), the M(z1) that eq. 11 and the barrier's ḡ (eq. 15) both write, or at ẑ1
-with ``mass_matrix_at="estimate"``. After env.step only the next q is copied out of
+not the next one — with M⁻¹u from the step's one factorisation and M⁻¹: M at the measurement
+q_k (z_p for the predictive ESO), the M(z1) that eq. 11 and the barrier's ḡ (eq. 15) both write,
+or at ẑ1 with ``mass_matrix_at="estimate"``. After env.step only the next q is copied out of
 the observation (and checked by the next call). Everything the kernels touch lives in one float64
 block (``S``: offsets, chain parameters, constants, arena, the observer's own vector and matrix,
 the PESO history), so `info`, the start phase and the observer read exactly what the kernels
@@ -134,7 +134,7 @@ class FastStep:
                                 p=V["p"], J=V["J"], Jdot_v=V["Jdv"])
         self.A, self.b = V["A"], V["b"]
         self.h, self.psi1 = V["h"], V["psi1"]
-        # the observer period solves with the factor pre_kernel left in L: M at the measurement
+        # the observer period takes M⁻¹u from the M⁻¹ pre_kernel computed: M at the measurement
         # (eq. 11/22) or, with mass_matrix_at="estimate", at ẑ1 (observer_kernel's mode 2)
         self.mode = 2
         self.mtab = np.zeros((1, 3 + n))
@@ -345,7 +345,7 @@ def bench_parts(fs: FastStep, filt: Any) -> dict[str, Any]:
     return {
         "order": ["observer", "bound", "model", "rows", "pre", "qp", "step_call"],
         "labels": {
-            "observer": "observer update (M⁻¹u from the step's factor)",
+            "observer": "observer update (M⁻¹u from the step's M⁻¹)",
             "bound": "bound (margin look-up)",
             "model": ("robot model terms (M, chol, M⁻¹, G at q_k; p, J, J̇v at ẑ1; JM⁻¹)" if split else
                       "robot model terms (M, chol, M⁻¹, JM⁻¹, G, p, J, J̇v at ẑ1)"),

@@ -1031,14 +1031,14 @@ def qp_kernel(u_nom, A, b, lb, ub, span, feas_tol, use_fast, max_fast, u, resid,
 # observer
 # ============================================================================================
 @nb.njit(**_JIT)
-def observer_kernel(F, buf, nxt, meas, u, minv_u, mode, P, W, hist, ptr, Lf):
+def observer_kernel(F, buf, nxt, meas, u, minv_u, mode, P, W, hist, ptr, Minv):
     """One ESO period: buf = [ẑ1 ẑ2 ẑ3 | q_k | q_{k−1} | w] (esocbf_gym.observer.ESO layout).
 
     ``meas`` is q_k (ESO) — for the predictive ESO pass the measurement q_k and a history
     ``hist`` (L, n) with ring pointer ``ptr``: z_p = q_k + ẑ1 − ẑ1(k − L) replaces it (eq. 22) and
     the history advances. w = M(meas)⁻¹u from the chain model (mode 0), the given ``minv_u``
-    (mode 1) or a solve with the lower Cholesky factor ``Lf`` (mode 2: the factor pre_kernel
-    computed, at the measurement or, with mass_matrix_at="estimate", at ẑ1).
+    (mode 1) or the product with ``Minv`` (mode 2: the M⁻¹ pre_kernel computed, at the
+    measurement or, with mass_matrix_at="estimate", at ẑ1).
     Writes z_p into meas. Returns the new ring pointer, or −1 if M was not positive definite.
     """
     n = u.shape[0]
@@ -1057,9 +1057,13 @@ def observer_kernel(F, buf, nxt, meas, u, minv_u, mode, P, W, hist, ptr, Lf):
         for i in range(n):
             w[i] = minv_u[i]
     elif mode == 2:
+        # M⁻¹ u as a product with the M⁻¹ the rows already needed: independent sums, where the
+        # two triangular solves with its factor are one serial chain
         for i in range(n):
-            w[i] = u[i]
-        _chol_solve(Lf, w)
+            s = 0.0
+            for c in range(n):
+                s += Minv[i, c] * u[c]
+            w[i] = s
     else:
         if not chain_minv_u(P, meas, u, w, W):
             return -1
@@ -1293,7 +1297,7 @@ def obs_step(F, zbuf, X, offs, P, hist, ptr, mode):
     for i in range(n):
         meas[i] = q[i]
     return observer_kernel(F, zbuf, nxt, meas, _v1(X, off, 20), _v1(X, off, 28), mode, P, _v1(X, off, 24),
-                           hist, ptr, _v2(X, off, 1, n, n))
+                           hist, ptr, _v2(X, off, 2, n, n))
 
 
 @nb.njit(**_JIT)
