@@ -27,9 +27,10 @@ observer matrix (3n × 6 instead of 3n × 6n); no heap allocation in the QP.
 
 Used when: numba imports, the robot model is a `PinocchioRobotModel` of a serial revolute chain
 (the model terms are then evaluated from Pinocchio's parameters by `_kernels.SerialChain`,
-checked against Pinocchio to ~1e-14 in tests/test_batched.py), the margin mode is "paper" or
-"none" (the sound mode's robust rows live in robust.py and stay on the Python path), and the
-observer is the project's ESO / PredictiveESO.
+checked against Pinocchio to ~1e-14 in tests/test_batched.py), any margin mode ("sound": the rows
+of robust.py as `_kernels.robust_rows_kernel`, every model term at the measured q; with
+mass_matrix_at="estimate" the sound mode stays on the Python path), and the observer is the
+project's ESO / PredictiveESO.
 """
 
 from __future__ import annotations
@@ -46,6 +47,18 @@ _STATUS = ("unconstrained", "fast_path", "optimal")
 _F64 = np.dtype(np.float64)
 
 
+def margin_rows(table: Any, n: int) -> np.ndarray:
+    """A `margins.MarginTable` as the kernels read it: (T, 3 + 2n) rows [m, ṁ, m̈, γ_v (n), γ_d (n)]
+    (γ_d zero outside the sound mode)."""
+    T = table.m.shape[0]
+    tab = np.zeros((T, 3 + 2 * n))
+    tab[:, 0], tab[:, 1], tab[:, 2] = table.m, table.m_dot, table.m_ddot
+    tab[:, 3:3 + n] = table.vel_bound
+    if table.dist_bound is not None:
+        tab[:, 3 + n:] = table.dist_bound
+    return tab
+
+
 def unavailable_reason(filt: Any) -> str | None:
     """Why the compiled path cannot serve this filter (None: it can)."""
     try:
@@ -57,8 +70,8 @@ def unavailable_reason(filt: Any) -> str | None:
 
     if not isinstance(filt.model, PinocchioRobotModel):
         return "the robot model is not a PinocchioRobotModel"
-    if filt.config.margin not in ("paper", "none"):
-        return f"margin={filt.config.margin!r} uses the Python rows (robust.py)"
+    if filt.config.margin == "sound" and filt.config.mass_matrix_at != "measured":
+        return "margin='sound' with mass_matrix_at='estimate' runs on the Python path"
     if type(filt.observer).__name__ not in ("ESO", "PredictiveESO") or not isinstance(filt.observer, ESO):
         return "custom observer"
     return None
@@ -128,7 +141,8 @@ class FastStep:
                 use_v = 1.0
         C["scal"][:] = (cfg.k1, cfg.k2, cfg.brake_gain, filt.qp.feas_tol, 1.0 if cfg.fast_path else 0.0,
                         filt.qp.fast_path_max_rows, cfg.velocity_limit_gain, use_q, use_v,
-                        1.0 if cfg.mass_matrix_at == "measured" else 0.0)
+                        1.0 if cfg.mass_matrix_at == "measured" else 0.0,
+                        1.0 if filt._sound else 0.0, filt.robust_barrier.L2 if filt._sound else 0.0)
         V = self.V
         self.terms = ModelTerms(M=V["M"], M_chol=(V["L"], True), Minv=V["Minv"], JMinv=V["JMinv"], G=V["G"],
                                 p=V["p"], J=V["J"], Jdot_v=V["Jdv"])
@@ -137,7 +151,7 @@ class FastStep:
         # the observer period takes M⁻¹u from the M⁻¹ pre_kernel computed: M at the measurement
         # (eq. 11/22) or, with mass_matrix_at="estimate", at ẑ1 (observer_kernel's mode 2)
         self.mode = 2
-        self.mtab = np.zeros((1, 3 + n))
+        self.mtab = np.zeros((1, 3 + 2 * n))
         self.nohist = np.zeros((0, n))
         obs = filt.observer
         self.lo, self.hi = C["lb"], C["ub"]
@@ -160,13 +174,8 @@ class FastStep:
                                                      is type(spec).q_from_obs) else None
 
     def reset(self, filt: Any) -> None:
-        """Per-episode data: the margin table as one (T, 3 + n) array."""
-        t = filt._margins
-        T = t.m.shape[0]
-        tab = np.zeros((T, 3 + self.n))
-        tab[:, 0], tab[:, 1], tab[:, 2] = t.m, t.m_dot, t.m_ddot
-        tab[:, 3:] = t.vel_bound
-        self.mtab = tab
+        """Per-episode data: the margin table as one (T, 3 + 2n) array (`margin_rows`)."""
+        self.mtab = margin_rows(filt._margins, self.n)
         np.copyto(self.V["cen"], filt.centers)
         np.copyto(self.V["rad"], filt.radii)
         # fast_pre's scalars: dt, max_hold_time, the margin's last growth step, start="hold"

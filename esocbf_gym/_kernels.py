@@ -587,24 +587,81 @@ def rows_kernel(p, J, JMinv, Jdv, Minv, a, drift, centers, radii, m, md, mdd, k1
         b[j] = bj
         if not (hj > 0.0 and pj >= 0.0):
             ok = 0
-    if qlim.shape[0] > 0:
-        kv = qlim[2, 0]
-        usev = qlim[2, 1] > 0.0
+    _limit_rows(A, b, K, Minv, drift, qlim, z2)
+    return ok
+
+
+@nb.njit(**_JIT)
+def _limit_rows(A, b, K, Minv, drift, qlim, z2):
+    """The 2n joint-limit rows lo ≤ M⁻¹u + drift ≤ hi after the K barrier rows (nothing if qlim
+    has no rows); see ESOCBFSafetyFilter._stack_rows."""
+    if qlim.shape[0] == 0:
+        return
+    n = Minv.shape[0]
+    kv = qlim[2, 0]
+    usev = qlim[2, 1] > 0.0
+    for i in range(n):
+        lo = -qlim[0, i]
+        hi = qlim[0, i]
+        if usev:
+            lo2 = -kv * (qlim[1, i] + z2[i])
+            hi2 = kv * (qlim[1, i] - z2[i])
+            if lo2 > lo:
+                lo = lo2
+            if hi2 < hi:
+                hi = hi2
+        for c in range(n):
+            A[K + i, c] = Minv[i, c]
+            A[K + n + i, c] = -Minv[i, c]
+        b[K + i] = lo - drift[i]
+        b[K + n + i] = drift[i] - hi
+
+
+@nb.njit(**_JIT)
+def robust_rows_kernel(p, J, JMinv, Jdv, v_hat, d_hat, centers, radii, k1, k2, L2, vb, db, A, b, h, hd, psi1,
+                       e):
+    """The sound rows of `esocbf_gym.robust.RobustSphereBarrier.rows` (same formulas, see there):
+    p, J, J M⁻¹, J̇(q, ẑ2)ẑ2 at the measured q, v_hat = ẑ2, d_hat = ẑ3, vb = γ_v, db = γ_d (n,).
+    Writes the K barrier rows of A, b and h, ḣ₋, ψ1; returns 1 if every row has h > 0 and ψ1 ≥ 0."""
+    K = centers.shape[0]
+    n = J.shape[1]
+    gv = 0.0
+    vv = 0.0
+    for i in range(n):
+        gv += vb[i] * vb[i]
+        vv += v_hat[i] * v_hat[i]
+    gv = math.sqrt(gv)
+    vn = math.sqrt(vv)
+    ok = 1
+    for j in range(K):
+        e0 = p[0] - centers[j, 0]
+        e1 = p[1] - centers[j, 1]
+        e2 = p[2] - centers[j, 2]
+        e[j, 0] = e0
+        e[j, 1] = e1
+        e[j, 2] = e2
+        gvh = 0.0
+        gab_v = 0.0
+        gd = 0.0
+        gab_d = 0.0
         for i in range(n):
-            lo = -qlim[0, i]
-            hi = qlim[0, i]
-            if usev:
-                lo2 = -kv * (qlim[1, i] + z2[i])
-                hi2 = kv * (qlim[1, i] - z2[i])
-                if lo2 > lo:
-                    lo = lo2
-                if hi2 < hi:
-                    hi = hi2
-            for c in range(n):
-                A[K + i, c] = Minv[i, c]
-                A[K + n + i, c] = -Minv[i, c]
-            b[K + i] = lo - drift[i]
-            b[K + n + i] = drift[i] - hi
+            gi = e0 * J[0, i] + e1 * J[1, i] + e2 * J[2, i]
+            gvh += gi * v_hat[i]
+            gd += gi * d_hat[i]
+            gab_v += abs(gi) * vb[i]
+            gab_d += abs(gi) * db[i]
+            A[j, i] = 2.0 * (e0 * JMinv[0, i] + e1 * JMinv[1, i] + e2 * JMinv[2, i])
+        hj = e0 * e0 + e1 * e1 + e2 * e2 - radii[j] * radii[j]
+        hdj = 2.0 * gvh - 2.0 * gab_v
+        quad = 2.0 * math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) * L2 * (2.0 * vn * gv + gv * gv)
+        l2f = 2.0 * (e0 * Jdv[0] + e1 * Jdv[1] + e2 * Jdv[2]) + 2.0 * gd - 2.0 * gab_d - quad
+        b[j] = -(l2f + (k1 + k2) * hdj + k1 * k2 * hj)
+        h[j] = hj
+        hd[j] = hdj
+        pj = hdj + k1 * hj
+        psi1[j] = pj
+        if not (hj > 0.0 and pj >= 0.0):
+            ok = 0
     return ok
 
 
@@ -1131,9 +1188,9 @@ def arena_shapes(n: int, K: int, R: int) -> dict[str, tuple[int, ...]]:
 
 def const_shapes(n: int) -> dict[str, tuple[int, ...]]:
     # scal: k1, k2, brake_gain, feas_tol, use_fast, max_fast, kv, use_qlim, use_vel, dynamics at
-    # the measurement (mass_matrix_at="measured")
+    # the measurement (mass_matrix_at="measured"), sound rows (margin="sound"), their L₂
     return {"ca": (n,), "cd": (n,), "rob_w": (n,), "lb": (n,), "ub": (n,), "span": (n,), "qlim": (2, n),
-            "scal": (10,)}
+            "scal": (12,)}
 
 
 def offsets(shapes: dict[str, tuple[int, ...]], names) -> np.ndarray:
@@ -1224,14 +1281,20 @@ def pre_kernel(P, X, Cst, offs, zbuf, hist, ptr, mtab, k):
     vb = mrow[3:3 + n]
     # the dynamics at the observer's measurement (the M(z1) of eqs. 11/15, z_p for eq. 22 —
     # formed exactly as observer_kernel forms it), or with mass_matrix_at="estimate" at ẑ1
-    split = sc[9] > 0.0
-    qd = q
-    if split and Lh > 0:
-        qd = _v1(X, off, 29)  # "meas": obs_step rewrites it before it reads it
-        for i in range(n):
-            qd[i] = q[i] + (z1[i] - hist[ptr, i])
-    if not chain_terms(P, z1, a, M, L, Minv, JMinv, G, p, J, Jdv, W, qd, split):
-        return 4
+    sound = sc[10] > 0.0
+    if sound:
+        # the sound rows (robust.py) live on the measured q: every term at (q_k, ẑ2)
+        if not chain_terms(P, q, z2, M, L, Minv, JMinv, G, p, J, Jdv, W, q, False):
+            return 4
+    else:
+        split = sc[9] > 0.0
+        qd = q
+        if split and Lh > 0:
+            qd = _v1(X, off, 29)  # "meas": obs_step rewrites it before it reads it
+            for i in range(n):
+                qd[i] = q[i] + (z1[i] - hist[ptr, i])
+        if not chain_terms(P, z1, a, M, L, Minv, JMinv, G, p, J, Jdv, W, qd, split):
+            return 4
     qlim = _v2(X, off, 34, 3, n)
     if sc[7] > 0.0:
         for i in range(n):
@@ -1242,8 +1305,13 @@ def pre_kernel(P, X, Cst, offs, zbuf, hist, ptr, mtab, k):
         ql = qlim
     else:
         ql = qlim[:0]
-    flags = rows_kernel(p, J, JMinv, Jdv, Minv, a, drift, centers, radii, m, md, mdd, k1, k2,
-                        rob_w, vb, A, b, h, hd, psi1, l2, e, reff, ql, z2)
+    if sound:
+        flags = robust_rows_kernel(p, J, JMinv, Jdv, z2, z3, centers, radii, k1, k2, sc[11], vb,
+                                   mrow[3 + n:3 + 2 * n], A, b, h, hd, psi1, e)
+        _limit_rows(A, b, K, Minv, drift, ql, z2)
+    else:
+        flags = rows_kernel(p, J, JMinv, Jdv, Minv, a, drift, centers, radii, m, md, mdd, k1, k2,
+                            rob_w, vb, A, b, h, hd, psi1, l2, e, reff, ql, z2)
     # braking torque G − M (brake_gain ẑ2), clipped
     for i in range(n):
         s = G[i]

@@ -74,7 +74,7 @@ class BatchedSafetyFilter:
         self.status = np.zeros(N, dtype=np.int64)
         self.tab_idx = np.zeros(N, dtype=np.int64)
         self._tables: list[Any] = []
-        self._tabs = np.zeros((0, 1, 3 + n))
+        self._tabs = np.zeros((0, 1, 3 + 2 * n))
         self.mode = fs.mode
         cfg = template.config
         self.start_hold = cfg.start == "hold"
@@ -144,14 +144,14 @@ class BatchedSafetyFilter:
         for j, tb in enumerate(self._tables):
             if tb is table:
                 return j
-        T = table.m.shape[0]
-        tab = np.zeros((T, 3 + self.n))
-        tab[:, 0], tab[:, 1], tab[:, 2] = table.m, table.m_dot, table.m_ddot
-        tab[:, 3:] = table.vel_bound
+        from esocbf_gym._fastpath import margin_rows
+
+        tab = margin_rows(table, self.n)
+        T = tab.shape[0]
         if self._tabs.shape[0] and self._tabs.shape[1] != T:
             raise ValueError("margin tables of different lengths")
         self._tables.append(table)
-        self._tabs = np.concatenate((self._tabs.reshape(-1, T, 3 + self.n), tab[None]), axis=0) \
+        self._tabs = np.concatenate((self._tabs.reshape(-1, T, tab.shape[1]), tab[None]), axis=0) \
             if self._tabs.shape[0] else tab[None].copy()
         return len(self._tables) - 1
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import esocbf_gym  # noqa: F401
-from esocbf_gym import ESOCBFSafetyFilter
+from esocbf_gym import ESOCBFSafetyFilter, FilterConfig
 from esocbf_gym.agents import PIDController
 from esocbf_gym.envs import MODEL_PATH
 from esocbf_gym.robot_model import PinocchioRobotModel
@@ -200,6 +200,35 @@ def test_compiled_filter_equals_python_path_on_the_paper_scenario(mass_at):
     np.testing.assert_allclose(u_k, u_py, rtol=0, atol=1e-8)
 
 
+def test_compiled_sound_mode_equals_python_path_on_the_paper_scenario():
+    # the sound preset (robust rows on the measured q, robust.py) on the compiled path
+    from esocbf_gym.config import SOUND_PRESET
+
+    runs = []
+    for kernels in (False, True):
+        env = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), FilterConfig.from_dict(SOUND_PRESET),
+                                 kernels=kernels)
+        assert env.kernels is kernels
+        pid = PIDController.from_env(env)
+        obs, _ = env.reset(seed=0)
+        rec, done = [], False
+        while not done:
+            obs, _, term, trunc, info = env.step(pid.predict(obs)[0])
+            sf = info["safety_filter"]
+            rec.append((sf["u_safe"], sf["qp_status"], sf["h_hat"], sf["psi1"], sf["z_hat"], sf["phase"]))
+            done = term or trunc
+        runs.append(rec)
+    assert len(runs[0]) == len(runs[1]) == 7500
+    statuses = {r[1] for r in runs[1]}
+    assert {"fast_path", "unconstrained"} <= statuses, statuses
+    for (u0, s0, h0, p0, z0, ph0), (u1, s1, h1, p1, z1, ph1) in zip(*runs):
+        assert (s0, ph0) == (s1, ph1)
+        np.testing.assert_allclose(u1, u0, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(h1, h0, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(p1, p0, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(z1, z0, rtol=0, atol=1e-9)
+
+
 def test_compiled_path_with_predictive_eso_equals_python_path():
     kw = dict(env_kwargs=None)
     del kw
@@ -251,13 +280,17 @@ def test_compiled_path_with_the_hold_start_equals_python_path():
         np.testing.assert_allclose(z1, z0, atol=1e-9)
 
 
-def test_batched_filter_equals_single_filters():
-    n_envs, lag = 3, (0, 1500, 3000)
-    tmpl = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"))
+@pytest.mark.parametrize("mode", ["paper", "sound"])
+def test_batched_filter_equals_single_filters(mode):
+    from esocbf_gym.config import SOUND_PRESET
+
+    cfg = FilterConfig.from_dict(SOUND_PRESET) if mode == "sound" else FilterConfig()
+    n_envs, lag, n_steps = (3, (0, 1500, 3000), 7000) if mode == "paper" else (2, (0, 700), 5600)
+    tmpl = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), cfg)
     bf = BatchedSafetyFilter(tmpl, n_envs)
     envs = [gym.make("esocbf_gym/PandaObstacle-v0").unwrapped for _ in range(n_envs)]
     pids = [PIDController.from_env(e) for e in envs]
-    singles = [ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), kernels=False) for _ in range(n_envs)]
+    singles = [ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), cfg, kernels=False) for _ in range(n_envs)]
     s_pids = [PIDController.from_env(s) for s in singles]
     obs = np.zeros((n_envs, 7))
     s_obs = []
@@ -266,7 +299,7 @@ def test_batched_filter_equals_single_filters():
         bf.reset_env(i, obs[i])
         s_obs.append(singles[i].reset(seed=0)[0])
     seen = set()
-    for step in range(7000):
+    for step in range(n_steps):
         mask = np.array([step >= lg for lg in lag])
         u_nom = np.zeros((n_envs, 7))
         for i in np.flatnonzero(mask):
@@ -283,15 +316,16 @@ def test_batched_filter_equals_single_filters():
             assert info["qp_status"][i] == sf["qp_status"], (step, i)
             np.testing.assert_allclose(u[i], sf["u_safe"], rtol=0, atol=1e-8)
             seen.add(sf["qp_status"])
-    assert {"fast_path", "optimal", "unconstrained", "pass"} <= seen
+    assert ({"fast_path", "optimal", "unconstrained", "pass"} if mode == "paper" else {"fast_path", "unconstrained"}) <= seen
 
 
 def test_kernels_flag():
     env = gym.make("esocbf_gym/PandaObstacle-v0")
     assert not ESOCBFSafetyFilter(env, kernels=False).kernels
-    sound = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), config="configs/sound.yaml") \
-        if Path("configs/sound.yaml").exists() else None
-    if sound is not None:
-        assert not sound.kernels and "robust" in sound.kernels_unavailable
-        with pytest.raises(ValueError, match="unavailable"):
-            ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), config="configs/sound.yaml", kernels=True)
+    sound_yaml = Path(__file__).parent.parent / "configs" / "sound.yaml"
+    assert ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), config=str(sound_yaml)).kernels
+    kw = {"mass_matrix_at": "estimate"}
+    sound_est = ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), config=str(sound_yaml), **kw)
+    assert not sound_est.kernels and "Python path" in sound_est.kernels_unavailable
+    with pytest.raises(ValueError, match="unavailable"):
+        ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"), config=str(sound_yaml), kernels=True, **kw)
