@@ -54,6 +54,10 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                         help="obstacle counts to benchmark (the paper's sphere first, the others off "
                              "the path); default: 1 10")
     parser.add_argument("--solver", default="piqp", help="FilterConfig.solver (default piqp)")
+    parser.add_argument("--config", type=Path, default=None,
+                        help="FilterConfig YAML to start from for the single-filter runs (e.g. "
+                             "configs/sound.yaml); the other options override it (default: FilterConfig(); "
+                             "the batched runs always use FilterConfig())")
     parser.add_argument("--episodes", type=int, default=2,
                         help="timed episodes of 7500 steps per configuration, after one warm-up episode")
     parser.add_argument("--batch", type=int, nargs="*", default=[1, 8, 64],
@@ -74,7 +78,7 @@ def run(name: str, args: argparse.Namespace) -> int:
     res = benchmark(
         obstacles=args.obstacles, solver=args.solver, episodes=args.episodes, batch=args.batch,
         batch_steps=args.batch_steps, mass_matrix_at=args.mass_matrix_at,
-        accel_rows=not args.no_accel_rows, backend=args.backend, quick=args.quick,
+        accel_rows=not args.no_accel_rows, backend=args.backend, quick=args.quick, config=args.config,
     )
     print(format_table(res))
     if args.json is not None:
@@ -153,7 +157,8 @@ def _noop_shim() -> Any:
     return _Timed(Noop()).env
 
 
-def _make_filtered(k: int, solver: str, mass_matrix_at: str | None, accel_rows: bool, backend: str):
+def _make_filtered(k: int, solver: str, mass_matrix_at: str | None, accel_rows: bool, backend: str,
+                   config: Any = None):
     import gymnasium as gym
 
     import esocbf_gym  # noqa: F401
@@ -168,10 +173,15 @@ def _make_filtered(k: int, solver: str, mass_matrix_at: str | None, accel_rows: 
     if not accel_rows:
         over["accel_limit_scale"] = 0.0
     kw = {} if backend == "auto" else {"kernels": backend == "numba"}
+    if config is None:
+        cfg = FilterConfig(**over)
+    else:
+        base = config if isinstance(config, FilterConfig) else FilterConfig.from_yaml(config)
+        cfg = base.replace(**over)
     try:
-        env = ESOCBFSafetyFilter(shim, FilterConfig(**over), **kw)
+        env = ESOCBFSafetyFilter(shim, cfg, **kw)
     except TypeError:  # a filter without the kernels option
-        env = ESOCBFSafetyFilter(shim, FilterConfig(**over))
+        env = ESOCBFSafetyFilter(shim, cfg)
     plain = gym.make("esocbf_gym/PandaObstacle-v0", obstacle_center=centers, obstacle_radius=radii)
     return env, shim, plain
 
@@ -316,7 +326,8 @@ def _batched(n_envs: int, steps: int, solver: str, backend: str, mass_matrix_at:
 
 
 def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), batch_steps=7500,
-              mass_matrix_at=None, accel_rows=True, backend="auto", quick=False) -> dict[str, Any]:
+              mass_matrix_at=None, accel_rows=True, backend="auto", quick=False, config=None) -> dict[str, Any]:
+    """Run the benchmark; ``config``: a FilterConfig, or the path of its YAML, to start from."""
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -336,7 +347,7 @@ def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), ba
         "runs": {},
     }
     for k in obstacles:
-        env, shim, plain = _make_filtered(k, solver, mass_matrix_at, accel_rows, backend)
+        env, shim, plain = _make_filtered(k, solver, mass_matrix_at, accel_rows, backend, config)
         res["meta"].setdefault("kernels", getattr(env, "kernels", False))
         res["meta"].setdefault("config", env.config.to_dict())
         # warm-up episode (JIT, caches), which also records the filter's inputs for the parts'
