@@ -560,12 +560,7 @@ def rows_kernel(p, J, JMinv, Jdv, Minv, a, drift, centers, radii, m, md, mdd, k1
             use_rob = True
     ok = 1
     for j in range(K):
-        e0 = p[0] - centers[j, 0]
-        e1 = p[1] - centers[j, 1]
-        e2 = p[2] - centers[j, 2]
-        e[j, 0] = e0
-        e[j, 1] = e1
-        e[j, 2] = e2
+        e0, e1, e2 = _offset(p, centers, j, e)
         r = radii[j] + m
         reff[j] = r
         for i in range(n):
@@ -617,6 +612,18 @@ def _limit_rows(A, b, K, Minv, drift, qlim, z2):
         b[K + n + i] = drift[i] - hi
 
 
+@nb.njit(inline="always", **_JIT)
+def _offset(p, centers, j, e):
+    """e_j = p − c_j (m), stored in e[j] and returned as three scalars."""
+    e0 = p[0] - centers[j, 0]
+    e1 = p[1] - centers[j, 1]
+    e2 = p[2] - centers[j, 2]
+    e[j, 0] = e0
+    e[j, 1] = e1
+    e[j, 2] = e2
+    return e0, e1, e2
+
+
 @nb.njit(**_JIT)
 def robust_rows_kernel(p, J, JMinv, Jdv, v_hat, d_hat, centers, radii, k1, k2, L2, vb, db, A, b, h, hd, psi1,
                        e):
@@ -634,12 +641,7 @@ def robust_rows_kernel(p, J, JMinv, Jdv, v_hat, d_hat, centers, radii, k1, k2, L
     vn = math.sqrt(vv)
     ok = 1
     for j in range(K):
-        e0 = p[0] - centers[j, 0]
-        e1 = p[1] - centers[j, 1]
-        e2 = p[2] - centers[j, 2]
-        e[j, 0] = e0
-        e[j, 1] = e1
-        e[j, 2] = e2
+        e0, e1, e2 = _offset(p, centers, j, e)
         gvh = 0.0
         gab_v = 0.0
         gd = 0.0
