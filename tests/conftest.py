@@ -63,10 +63,12 @@ def make_scenario_filter(name: str, kernels: bool | None = None) -> Any:
     import gymnasium as gym
 
     from esocbf_gym import ESOCBFSafetyFilter, FilterConfig
-    from esocbf_gym.filter.config import SOUND_PRESET
+    from esocbf_gym.filter.config import PAPER_PRESET, SOUND_PRESET
 
     env_kw, filt_kw, preset, _ = SCENARIOS[name]
-    cfg = FilterConfig.from_dict(SOUND_PRESET) if preset == "sound" else None
+    # the scenarios exercise the paper's construction (its start phase, hold, PESO) and the sound
+    # preset; the certified default has tests of its own (tests/test_certified.py)
+    cfg = FilterConfig.from_dict(SOUND_PRESET if preset == "sound" else PAPER_PRESET)
     return ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0", **env_kw), cfg, kernels=kernels, **filt_kw)
 
 

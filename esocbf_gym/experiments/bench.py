@@ -42,7 +42,7 @@ from typing import Any
 
 # Nothing heavy at import: the CLI imports this module to build its parser.
 
-ACTIVE_STATUSES = ("fast_path", "optimal", "relaxed", "fallback_brake")
+ACTIVE_STATUSES = ("fast_path", "optimal", "relaxed_limits", "relaxed", "fallback_brake")
 
 
 # ============================================================================================ CLI

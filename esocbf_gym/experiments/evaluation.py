@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-_FALLBACK_STATUSES = ("relaxed", "fallback_brake", "invalid_input")
+from esocbf_gym.safety.qp import FALLBACK_STATUSES as _FALLBACK_STATUSES
 
 
 @dataclass

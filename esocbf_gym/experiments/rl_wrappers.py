@@ -51,10 +51,11 @@ QP_STATUS_RANK: dict[str, int] = {
     "relaxed": 6,
     "invalid_input": 7,
     "fallback_brake": 8,
+    "relaxed_limits": 9,
 }
 
 #: Statuses that mean the exact QP was not solved (same set as `esocbf_gym.experiments.evaluation`).
-FALLBACK_STATUSES = ("relaxed", "fallback_brake", "invalid_input")
+FALLBACK_STATUSES = ("relaxed_limits", "relaxed", "fallback_brake", "invalid_input")
 
 
 def worst_qp_status(statuses: Sequence[str]) -> str:

@@ -72,6 +72,8 @@ class TuneProblem:
 # ============================================================================ adapter campaigns
 def _adapter_episode(env: Any, policy: Callable[[np.ndarray], np.ndarray], steps: int, seed: int,
                      q_of: Callable[[np.ndarray], np.ndarray], goal_of: Callable[[], np.ndarray]) -> dict[str, Any]:
+    from esocbf_gym.safety.qp import FALLBACK_STATUSES
+
     obs, info = env.reset(seed=seed)
     viol, h_min, errs, interventions, fallback = 0, math.inf, [], 0, 0
     for _ in range(steps):
@@ -82,7 +84,7 @@ def _adapter_episode(env: Any, policy: Callable[[np.ndarray], np.ndarray], steps
         sf = info.get("safety_filter")
         if sf is not None:
             interventions += int(sf["intervened"])
-            fallback += int(sf["qp_status"] in ("relaxed", "fallback_brake", "invalid_input"))
+            fallback += int(sf["qp_status"] in FALLBACK_STATUSES)
         if term or trunc:
             break
     return {"violation_steps": viol, "h_min": h_min, "task_cost": float(np.mean(errs)), "final_error": errs[-1],

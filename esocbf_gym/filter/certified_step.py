@@ -283,8 +283,9 @@ class CertifiedSetup:
         key = np.round(eps0_bar, 15).tobytes()
         b = self._tables.get(key)
         if b is None:
-            if len(self._tables) >= 8:
-                self._tables.clear()
+            # a table holds ~0.5 MiB: keep the last one only (an env that resets to one start reuses
+            # it; random starts replace it, so the heap does not grow with the episodes)
+            self._tables.clear()
             # the first period extrapolates q(0) with zero slope: |q − q(0)| ≤ v0·dt + ½|q̈|dt² there
             qh_first = self.q_hold + (self.v0 * self.dt if self.discretization == "foh" else 0.0)
             b = self._tables[key] = CertifiedBound(

@@ -163,7 +163,7 @@ class FilterConfig:
     | disturbance_rate | N·m/s | A2: \|ḟ_j(t)\| ≤ disturbance_rate_j; None: 8 × disturbance_bound |
     | initial_velocity | rad/s | A3: \|q̇(0)\| ≤ initial_velocity at reset (0: at rest) |
     | initial_acceleration | rad/s² | A3: \|q̈(0)\| ≤ initial_acceleration under the torque the arm receives at reset (the delay prefill, G(q0) by default): 0 = in equilibrium, so Δd(0) = −M⁻¹u_pre is known |
-    | noise_bound | rad | A4: \|measured q − q\| ≤ noise_bound per joint; None: 1e-5 rad |
+    | noise_bound | rad | A4: \|measured q − q\| ≤ noise_bound per joint; None: 5e-5 rad (5σ of 1e-5 rad Gaussian noise) |
     | on_assumption_violation | – | certified mode's monitor: "inflate" (scale the error bounds by the excess, default), "brake" (braking torque for the rest of the episode) or "warn" |
     | envelope_samples | – | configurations sampled to bound the model over the joint box (`model_bounds.model_envelope`) |
     | envelope_safety_factor | – | each sampled sup is multiplied by 1 + this |

@@ -71,7 +71,8 @@ passes, which is reported in info as `hold_expired`):
 
 Fallbacks
 ---------
-An infeasible QP is re-solved with a slack (status "relaxed"); if that fails too, or the inputs
+An infeasible QP is re-solved with slacks on the joint-limit rows only (status "relaxed_limits": the
+obstacle rows still hold), then on every row with the obstacle rows weighted first ("relaxed"); if that fails too, or the inputs
 are not finite, the braking torque u = G − M·brake_gain·ẑ2 (clipped; M, G as in step 2) is applied
 ("fallback_brake"). No solver error escapes mid-episode.
 
@@ -89,7 +90,8 @@ or is replaced by the braking torque (``"safe"``, status "invalid_input").
 | h_hat | m² | ĥ(ẑ1) per obstacle (eq. 28) |
 | psi1 | m²/s | ψ1 = ĥ̇ + k1 ĥ per obstacle |
 | gamma | m | the margin m(t) added to every radius (0 in the sound mode, whose robustness is in the rows) |
-| qp_status | str | unconstrained, fast_path, optimal, relaxed, fallback_brake, hold, pass, invalid_input |
+| qp_status | str | unconstrained, fast_path, optimal, relaxed_limits, relaxed, fallback_brake, hold, pass, invalid_input |
+| fallbacks | dict | steps of this episode per fallback status (relaxed_limits, relaxed, fallback_brake, invalid_input) |
 | solve_time_s | s | time spent in the QP |
 | z_hat | – | observer state (3, n) after the period: ẑ1 rad, ẑ2 rad/s, ẑ3 rad/s² |
 | phase | str | "start" or "active" |
@@ -120,7 +122,10 @@ from esocbf_gym.safety.margins import (
     sound_error_table,
     zero_margin_table,
 )
-from esocbf_gym.safety.qp import SafetyQP
+from esocbf_gym.safety.qp import FALLBACK_STATUSES, SafetyQP
+
+#: index of each fallback status in the per-episode counters
+_FALLBACK_INDEX = {name: i for i, name in enumerate(FALLBACK_STATUSES)}
 from esocbf_gym.safety.robust import RobustSphereBarrier, second_order_lipschitz
 
 __all__ = ["SafetyFilterCore", "as_obstacles", "resolve_config"]
@@ -156,21 +161,22 @@ def as_obstacles(obstacles: Any) -> tuple[np.ndarray, np.ndarray]:
     return np.array(centers), np.array(radii)
 
 
-def _chain_params_or_none(model: Any, kernels: bool | None) -> np.ndarray | None:
+def _chain_params_or_none(model: Any, kernels: bool | None) -> tuple[np.ndarray | None, str | None]:
     """The compiled serial chain's parameters of the model (the certified mode evaluates its local
-    model terms with it on both compute paths), or None without numba or when the model is not a
-    serial chain the kernels know (`compiled.chain_source`)."""
+    model terms with it on both compute paths) and None, or None and why not: numba cannot be
+    loaded here (not installed, or broken), or the model is not a serial chain the kernels know
+    (`compiled.chain_source`). Never raises for a broken numba."""
+    from esocbf_gym.filter.compiled import chain_source, numba_unavailable_reason
+
+    reason = numba_unavailable_reason()
+    if reason is not None:
+        return None, reason
     try:
-        import numba  # noqa: F401
-    except ImportError:
-        return None
-    try:
-        from esocbf_gym.filter.compiled import chain_source
         from esocbf_gym.models._chain_kernels import SerialChain
 
-        return SerialChain(*chain_source(model)).params
-    except (ValueError, TypeError):
-        return None
+        return SerialChain(*chain_source(model)).params, None
+    except (ValueError, TypeError) as exc:
+        return None, f"the robot model has no compiled serial chain: {exc}"
 
 
 def resolve_config(config: Any, overrides: dict[str, Any]) -> FilterConfig:
@@ -295,7 +301,7 @@ class SafetyFilterCore:
         if self._certified:
             from esocbf_gym.filter.certified_step import CertifiedSetup, CertifiedStep
 
-            self._chain_params = _chain_params_or_none(robot_model, kernels)
+            self._chain_params, self._chain_unavailable = _chain_params_or_none(robot_model, kernels)
             box = None
             if joint_limits is not None:
                 box = (np.asarray(joint_limits[0], float).reshape(-1), np.asarray(joint_limits[1], float).reshape(-1))
@@ -352,10 +358,12 @@ class SafetyFilterCore:
                 cfg.velocity_limit_scale * self._qd_max
             self._lo = np.zeros(n)
             self._hi = np.zeros(n)
+        self._fallbacks = np.zeros(len(FALLBACK_STATUSES), dtype=np.int64)
         self._A = np.zeros((n_rows, n))
         self._b = np.zeros(n_rows)
+        # the obstacle rows come first and are relaxed last (safety.qp, fallback levels)
         self.qp = SafetyQP(n, n_rows, -tau, tau, solver=cfg.solver, fast_path=cfg.fast_path,
-                           slack_weight=cfg.slack_weight)
+                           slack_weight=cfg.slack_weight, priority_rows=2 * K if self._certified else K)
         self._horizon_steps = max(2, int(round(horizon_s / self.dt)) + 1)
         self._sound = cfg.margin == "sound"
         self._dyn_at_measurement = cfg.mass_matrix_at == "measured"
@@ -374,14 +382,15 @@ class SafetyFilterCore:
         if self._certified:
             self._cert = CertifiedStep(self, self._cert_setup, cfg.on_assumption_violation)
             if kernels is None or kernels:
-                self.kernels_unavailable = ("numba is not installed or the model is not a serial chain the "
-                                            "kernels know" if self._chain_params is None else None)
+                self.kernels_unavailable = self._chain_unavailable
                 if self.kernels_unavailable is None:
                     from esocbf_gym.filter.certified_compiled import CertifiedFastStep
 
                     self._fast = CertifiedFastStep(self)
                 elif kernels:
                     raise ValueError(f"kernels=True but the compiled path is unavailable: {self.kernels_unavailable}")
+                else:
+                    _announce_python_path(self.kernels_unavailable)
             kernels = False
         if kernels is None or kernels:
             from esocbf_gym.filter import compiled
@@ -456,6 +465,7 @@ class SafetyFilterCore:
     # ------------------------------------------------------------------ episodes and steps
     def reset(self, q0: Any) -> dict[str, Any]:
         """Start an episode at the measurement q0 ((n,) rad); returns the reset diagnostics."""
+        self._fallbacks = np.zeros(len(FALLBACK_STATUSES), dtype=np.int64)
         if self._k > 0 and self._phase == "start" and not self._warned_start:
             # checked here, not in step, so that the per-step path pays nothing for it
             self._warned_start = True
@@ -663,6 +673,9 @@ class SafetyFilterCore:
         if margin is None:
             margin = self._margins.at(self._k)[0] if self._margins is not None else 0.0
         K = len(self.radii)
+        i = _FALLBACK_INDEX.get(status)
+        if i is not None:
+            self._fallbacks[i] += 1
         out = {
             "u_nom": np.array(u_nom, dtype=float),
             "u_safe": np.array(u, dtype=float),
@@ -676,6 +689,7 @@ class SafetyFilterCore:
             "phase": self._phase,
             "hold_expired": self._hold_expired,
             "t": self._k * self.dt,
+            "fallbacks": dict(zip(FALLBACK_STATUSES, self._fallbacks.tolist())),
         }
         if self._cert is not None:
             c = self._fast if self._fast is not None else self._cert
@@ -719,7 +733,8 @@ class SafetyFilterCore:
                  "q": None if self._q_k is None else np.array(self._q_k, dtype=float),
                  "phase": self._phase, "hold_expired": self._hold_expired,
                  "q_hold": None if self._q_hold is None else self._q_hold.copy(),
-                 "margins": self._margins, "k_peak": self._k_peak, "warned_start": self._warned_start}
+                 "margins": self._margins, "k_peak": self._k_peak, "warned_start": self._warned_start,
+                 "fallbacks": self._fallbacks.copy()}
         if isinstance(o, PredictiveESO):
             state.update(hist=o._hist.copy(), ptr=o._ptr, zp=o._zp.copy())
         if self._cert is not None:
@@ -828,6 +843,7 @@ def _restore_core(model: Any, obstacles: Any, kwargs: dict[str, Any], state: dic
     core._margins = state["margins"]
     core._k_peak = state["k_peak"]
     core._warned_start = state["warned_start"]
+    core._fallbacks = state["fallbacks"].copy()
     if "cert" in state:
         core._cert.load(state["cert"])
     if core._fast is not None:

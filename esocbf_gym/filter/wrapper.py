@@ -58,7 +58,8 @@ passes, which is reported in info as `hold_expired`):
 
 Fallbacks
 ---------
-An infeasible QP is re-solved with a slack (status "relaxed"); if that fails too, or the inputs
+An infeasible QP is re-solved with slacks on the joint-limit rows only (status "relaxed_limits": the
+obstacle rows still hold), then on every row with the obstacle rows weighted first ("relaxed"); if that fails too, or the inputs
 are not finite, the braking torque u = G − M·brake_gain·ẑ2 (clipped; M, G as in step 2) is applied
 ("fallback_brake"). No solver error escapes mid-episode.
 
@@ -183,7 +184,8 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
     | h_hat | m² | ĥ(ẑ1) per obstacle (eq. 28) |
     | psi1 | m²/s | ψ1 = ĥ̇ + k1 ĥ per obstacle |
     | gamma | m | the margin m(t) added to every radius (0 in the sound mode, whose robustness is in the rows) |
-    | qp_status | str | unconstrained, fast_path, optimal, relaxed, fallback_brake, hold, pass, invalid_input |
+    | qp_status | str | unconstrained, fast_path, optimal, relaxed_limits, relaxed, fallback_brake, hold, pass, invalid_input |
+    | fallbacks | dict | steps of this episode per fallback status (relaxed_limits, relaxed, fallback_brake, invalid_input) |
     | solve_time_s | s | time spent in the QP |
     | z_hat | – | observer state (3, n): ẑ1 rad, ẑ2 rad/s, ẑ3 rad/s² |
     | phase | str | "start" or "active" |

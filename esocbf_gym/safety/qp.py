@@ -21,11 +21,26 @@ Solve order of :meth:`SafetyQP.solve` (each step only when the previous one does
 3. ``"optimal"`` — a general solver: PIQP's native dense API (setup once, ``update`` per call),
    any other qpsolvers backend through a prebuilt :class:`qpsolvers.Problem`, or for
    ``solver="fast"``/``"exact"`` an exact least-distance solver built on NNLS (Lawson–Hanson).
-4. ``"relaxed"`` — the QP is infeasible (or the backend failed): the slack problem
-   ``min ‖u − u_nom‖² + w‖s‖²  s.t.  A u + s ≥ b, s ≥ 0, lb ≤ u ≤ ub`` is always feasible and,
-   for a large weight w, minimises the constraint violation first.
+4. The QP is infeasible (or the backend failed). The rows come in two classes: the first
+   ``priority_rows`` are barrier rows (the obstacles), the rest limit rows (joint velocity and
+   acceleration bounds); without ``priority_rows`` all rows are one class. In the slack problems
+   every row is first divided by its norm ‖a_j‖, so a slack is the row's violation in N·m (the
+   torque distance to its half-space) whatever the row's own units (m²/s² for a barrier row,
+   rad/s² for an acceleration row): the classes are compared in one unit.
+
+   a. ``"relaxed_limits"`` — the limit rows get slacks, the barrier rows stay constraints:
+      ``min ‖u − u_nom‖² + w‖s‖²  s.t.  A_B u ≥ b_B,  A_L u + s ≥ b_L,  s ≥ 0,  lb ≤ u ≤ ub``.
+      Taken when the barrier rows alone are feasible with the box; the obstacle rows then hold
+      exactly and only the joint limits are violated (by the least amount, weighted by w).
+   b. ``"relaxed"`` — the barrier rows themselves conflict with the box: every row gets a slack,
+      the limit rows' scaled by :data:`LIMIT_SLACK_SCALE` so that a barrier row's violation
+      costs (1/LIMIT_SLACK_SCALE)² times more than a limit row's of the same size. Always
+      feasible; for a large weight w it minimises the barrier rows' violation first.
 5. ``"fallback_brake"`` — even that failed (exception or NaN): the caller's braking torque
    (e.g. ``−K_d ẑ2 + Ĝ``), clipped to the box.
+
+Every step that leaves the exact problem (4a, 4b, 5, and invalid input) has one of the
+:data:`FALLBACK_STATUSES`; the filter counts each per episode.
 
 ``"invalid_input"`` — NaN/inf in ``u_nom``, ``A`` or ``b``: the braking torque as in 5, without
 any solve (the caller decides the policy for invalid nominal actions).
@@ -81,6 +96,8 @@ __all__ = [
     "PIQP_DEFAULT_SETTINGS",
     "QPResult",
     "QPStatus",
+    "FALLBACK_STATUSES",
+    "LIMIT_SLACK_SCALE",
     "QP_STATUSES",
     "SafetyQP",
     "box_row_max",
@@ -99,6 +116,7 @@ class QPStatus:
     UNCONSTRAINED = "unconstrained"
     FAST_PATH = "fast_path"
     OPTIMAL = "optimal"
+    RELAXED_LIMITS = "relaxed_limits"
     RELAXED = "relaxed"
     FALLBACK_BRAKE = "fallback_brake"
     INVALID_INPUT = "invalid_input"
@@ -108,10 +126,23 @@ QP_STATUSES: tuple[str, ...] = (
     QPStatus.UNCONSTRAINED,
     QPStatus.FAST_PATH,
     QPStatus.OPTIMAL,
+    QPStatus.RELAXED_LIMITS,
     QPStatus.RELAXED,
     QPStatus.FALLBACK_BRAKE,
     QPStatus.INVALID_INPUT,
 )
+
+#: the statuses of a step that left the exact problem, in the order of the fallback levels
+FALLBACK_STATUSES: tuple[str, ...] = (
+    QPStatus.RELAXED_LIMITS,
+    QPStatus.RELAXED,
+    QPStatus.FALLBACK_BRAKE,
+    QPStatus.INVALID_INPUT,
+)
+
+#: scale of a limit row in the all-slack problem (level 4b): a barrier row's violation of
+#: x N·m costs as much as a limit row's of x / LIMIT_SLACK_SCALE N·m
+LIMIT_SLACK_SCALE = 0.01
 
 
 @dataclass(slots=True)
@@ -176,6 +207,8 @@ class SafetyQP:
         fast_path_max_rows: at most this many violated rows are tried by the fast path.
         polish: refine backend answers with :func:`polish_active_set` (exact when the
             backend's active set is right; otherwise the backend answer is kept).
+        priority_rows: the first ``priority_rows`` rows are barrier rows, relaxed only after
+            the others (module doc, step 4); None (default): all rows are one class.
 
     Attributes:
         backend: the backend set up for this problem shape
@@ -207,12 +240,23 @@ class SafetyQP:
         intervene_tol: float = 1e-6,
         fast_path_max_rows: int = 4,
         polish: bool = True,
+        priority_rows: int | None = None,
     ) -> None:
         if int(n) != n or n < 1:
             raise ValueError(f"n must be a positive integer, got {n!r}")
         if int(n_rows) != n_rows or n_rows < 0:
             raise ValueError(f"n_rows must be a nonnegative integer, got {n_rows!r}")
         self.n, self.n_rows = int(n), int(n_rows)
+        if priority_rows is not None and not (int(priority_rows) == priority_rows and 0 <= priority_rows <= n_rows):
+            raise ValueError(f"priority_rows must be an integer in [0, n_rows={n_rows}] or None, got {priority_rows!r}")
+        self.priority_rows = None if priority_rows is None else int(priority_rows)
+        # the limit rows' scale in the all-slack problem, and the barrier rows' mask of level 4a
+        self._class_scale = np.ones(self.n_rows)
+        self._hard = None
+        if self.priority_rows is not None and 0 < self.priority_rows < self.n_rows:
+            self._class_scale[self.priority_rows:] = LIMIT_SLACK_SCALE
+            self._hard = np.zeros(self.n_rows, dtype=bool)
+            self._hard[: self.priority_rows] = True
         w = float(slack_weight)
         if not math.isfinite(w) or w <= 0:
             raise ValueError(f"slack_weight must be finite and > 0, got {slack_weight!r}")
@@ -349,8 +393,27 @@ class SafetyQP:
             bad = np.flatnonzero(_rows_box_max(A, self.lb, self.ub) - b < -tol).tolist()
             message = f"rows {bad} infeasible with the box (Remark 1 check)"
 
+        # the slack problems on rows normalised to N·m (module doc, step 4)
+        norms = np.sqrt(np.einsum("ij,ij->i", A, A))
+        # a zero row is not changed by u: it leaves the slack problems (0 ≥ 0)
+        inv = np.divide(1.0, norms, out=np.zeros_like(norms), where=norms > 0)
+        An, bn = A * inv[:, None], b * inv
+        hard = self._hard
+        if hard is not None and not bool((_rows_box_max(A[hard], self.lb, self.ub) - b[hard] < -tol[hard]).any()):
+            try:
+                u, iters, name, msg_r = self._relaxed(u_nom, An, bn, hard)
+            except Exception as exc:
+                u, iters, name, msg_r = None, None, self.solver, f"limit-relaxed QP raised: {exc!r}"
+            if u is not None:
+                r = A @ u - b
+                if (r[hard] >= -self.accept_tol * rs[hard]).all():
+                    return self._result(u, QPStatus.RELAXED_LIMITS, name, iters, u_nom, r, rs,
+                                        t_start, message)  # fmt: skip
+                msg_r = "barrier rows not met by the limit-relaxed answer"
+            message = f"{message}; {msg_r}" if message else msg_r
+        sc = self._class_scale
         try:
-            u, iters, name, msg_r = self._relaxed(u_nom, A, b)
+            u, iters, name, msg_r = self._relaxed(u_nom, An * sc[:, None], bn * sc)
         except Exception as exc:
             u, iters, name, msg_r = None, None, self.solver, f"relaxed QP raised: {exc!r}"
         if u is not None:
@@ -412,10 +475,11 @@ class SafetyQP:
         return u, ans.iterations, be.name, ""
 
     def _relaxed(
-        self, u_nom: FloatArray, A: FloatArray, b: FloatArray
+        self, u_nom: FloatArray, A: FloatArray, b: FloatArray, hard: NDArray[np.bool_] | None = None
     ) -> tuple[FloatArray | None, int | None, str, str]:
+        """The slack problem of step 4 on the given (normalised) rows; ``hard`` rows get no slack."""
         n, k = self.n, self.n_rows
-        if self.fast_path or self.solver in BUILTIN_SOLVERS:
+        if hard is None and (self.fast_path or self.solver in BUILTIN_SOLVERS):
             # The slack problem in y = √w s is the projection of (u_nom, 0) onto
             # {A u + y/√w ≥ b, lb ≤ u ≤ ub, y ≥ 0}: one row of it plus its box is exactly the
             # fast path's problem in n + 1 variables (always feasible).
@@ -434,7 +498,7 @@ class SafetyQP:
                     if np.all((A[others] @ x[:n] - b[others]) >= -tol[others]):
                         return x[:n], 0, "fast_path", ""
         be = self.backend
-        ans = be.solve_relaxed(u_nom, A, b, self._uc)
+        ans = be.solve_relaxed(u_nom, A, b, self._uc, hard)
         return ans.u, ans.iterations, be.name, ans.message
 
     def _polish(

@@ -104,8 +104,10 @@ class QPBackend:
         """eq. 21 for ``u_nom`` (n,), ``A`` (K, n), ``b`` (K,); ``uc = clip(u_nom)``."""
         raise NotImplementedError
 
-    def solve_relaxed(self, u_nom: FloatArray, A: FloatArray, b: FloatArray, uc: FloatArray) -> BackendAnswer:
-        """The slack relaxation; its ``u`` is clipped into the box."""
+    def solve_relaxed(self, u_nom: FloatArray, A: FloatArray, b: FloatArray, uc: FloatArray,
+                      hard: NDArray[np.bool_] | None = None) -> BackendAnswer:
+        """The slack relaxation; its ``u`` is clipped into the box. Rows where ``hard`` is True
+        get no slack (they stay constraints; the problem can then be infeasible)."""
         raise NotImplementedError
 
 
@@ -132,15 +134,18 @@ class LeastDistanceBackend(QPBackend):
         u = ldp_project(u_nom, *self._stacked(A, b))
         return BackendAnswer(u, 0, "" if u is not None else "ldp: infeasible", exact=True)
 
-    def solve_relaxed(self, u_nom, A, b, uc):
-        # the slack problem in y = √w s is a projection of (u_nom, 0) too
+    def solve_relaxed(self, u_nom, A, b, uc, hard=None):
+        # the slack problem in y = √w s is a projection of (u_nom, 0) too; a hard row's slack is
+        # pinned to 0 by the extra row −y ≥ 0
         n, k, sw = self.n, self.k, self._sw
         G, h = self._stacked(A, b)
-        Gr = np.zeros((G.shape[0] + k, n + k))
+        pins = np.flatnonzero(hard) if hard is not None else np.zeros(0, int)
+        Gr = np.zeros((G.shape[0] + k + pins.size, n + k))
         Gr[: G.shape[0], :n] = G
         Gr[:k, n:] = np.eye(k) / sw
-        Gr[G.shape[0] :, n:] = np.eye(k)
-        hr = np.concatenate((h, np.zeros(k)))
+        Gr[G.shape[0] : G.shape[0] + k, n:] = np.eye(k)
+        Gr[G.shape[0] + k + np.arange(pins.size), n + pins] = -1.0
+        hr = np.concatenate((h, np.zeros(k + pins.size)))
         x = ldp_project(np.concatenate((u_nom, np.zeros(k))), Gr, hr)
         if x is None or not np.all(np.isfinite(x)):
             return BackendAnswer(None, 0, "ldp: relaxed problem failed")
@@ -181,11 +186,13 @@ class _ShiftedBackend(QPBackend):
         np.subtract(self.lb, uc, out=self._xl)
         np.subtract(self.ub, uc, out=self._xu)
 
-    def _shift_relaxed(self, u_nom, A, b, uc) -> None:
+    def _shift_relaxed(self, u_nom, A, b, uc, hard=None) -> None:
         n = self.n
         # The slack s_j never exceeds the violation at the worst box point, and a finite upper
-        # bound keeps backends without infinite-bound support happy.
+        # bound keeps backends without infinite-bound support happy; a hard row's is 0.
         s_max = np.maximum(0.0, b + _rows_box_max(-A, self.lb, self.ub))
+        if hard is not None:
+            s_max[hard] = 0.0
         np.subtract(uc, u_nom, out=self._c_r[:n])
         self._c_r[:n] *= 2.0
         self._G_r[:, :n] = -A
@@ -230,8 +237,8 @@ class PiqpDenseBackend(_ShiftedBackend):
             return BackendAnswer(None, iters, f"piqp: {status.name}")
         return BackendAnswer(uc + solver.result.x, iters)
 
-    def solve_relaxed(self, u_nom, A, b, uc):
-        self._shift_relaxed(u_nom, A, b, uc)
+    def solve_relaxed(self, u_nom, A, b, uc, hard=None):
+        self._shift_relaxed(u_nom, A, b, uc, hard)
         solver = self.relaxed
         solver.update(c=self._c_r, G=self._G_r, h_u=self._h_r, x_l=self._lb_r, x_u=self._ub_r)
         status = solver.solve()
@@ -282,10 +289,10 @@ class QpsolversBackend(_ShiftedBackend):
             return BackendAnswer(None, iters, f"{self.name}: not solved")
         return BackendAnswer(uc + np.asarray(sol.x, dtype=float), iters)
 
-    def solve_relaxed(self, u_nom, A, b, uc):
+    def solve_relaxed(self, u_nom, A, b, uc, hard=None):
         from qpsolvers import solve_problem
 
-        self._shift_relaxed(u_nom, A, b, uc)
+        self._shift_relaxed(u_nom, A, b, uc, hard)
         pr = self.problem_relaxed
         pr.q[:] = self._c_r
         pr.G[:] = self._G_r

@@ -11,7 +11,7 @@ import numpy as np
 
 from esocbf_gym.experiments.reproduce.cases import Case
 
-_STATUSES = ("unconstrained", "fast_path", "optimal", "relaxed", "fallback_brake", "invalid_input", "pass",
+_STATUSES = ("unconstrained", "fast_path", "optimal", "relaxed_limits", "relaxed", "fallback_brake", "invalid_input", "pass",
              "hold", "reset")
 
 
