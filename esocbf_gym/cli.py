@@ -87,13 +87,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     # fails at once, not after the unfiltered run.
     built: list[tuple[str, object, float]] = []
     try:
-        for label, cfg in [("unfiltered", None), *configs.items()]:
+        from esocbf_gym.experiments.baselines import make_baseline
+
+        # the oracle: the same HOCBF-QP (the default's k1, k2) on the true q, q̇ and Δd, the yardstick
+        # of the certified default's conservatism (not told a delay)
+        oracle = [] if args.config else [("HOCBF oracle", "oracle")]
+        for label, cfg in [("unfiltered", None), *configs.items(), *oracle]:
             t0 = time.perf_counter()
             try:
                 env = gym.make("esocbf_gym/PandaObstacle-v0", **env_kwargs)
             except ValueError as exc:
                 raise UsageError("--delay", one_line(exc)) from None
-            if cfg is not None:
+            if cfg == "oracle":
+                env = make_baseline("hocbf_oracle", env, FilterConfig())
+            elif cfg is not None:
                 try:
                     env = ESOCBFSafetyFilter(env, cfg)
                 except ValueError as exc:
@@ -106,7 +113,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         for label, env, t_build in built:
             t0 = time.perf_counter()
             stats, _ = rollout(env, PIDController.from_env(env), seed=args.seed)
-            path, why = _path_of(env) if label != "unfiltered" else ("-", None)
+            path, why = _path_of(env) if label not in ("unfiltered", "HOCBF oracle") else ("-", None)
             rows.append((label, stats, path, why, t_build + time.perf_counter() - t0))
     finally:
         for _, env, _ in built:
@@ -118,7 +125,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     for label, s, path, _, wall in rows:
         print(f"{label:<20} {s.violations:>10d} {1e3 * s.min_distance:>14.1f} {1e3 * s.tracking_rmse:>10.1f} "
               f"{s.interventions:>13d} {s.fallback_steps:>8d} {(s.reflex or 'no'):>11} {path:>9} {wall:>8.1f}")
-    print("violations = steps with the true end-effector point inside the obstacle (info['cost'] > 0)")
+    print("violations = steps with the true end-effector point inside the obstacle (info['cost'] > 0); "
+          "HOCBF oracle = the same barrier on the true state (a yardstick, not a deployable filter)")
     print("path = the filter's step: compiled (numba kernels) or Python (the pure-Python fallback, slower); "
           "wall [s] = building the env and filter, and the episode")
     for label, _, path, why, _ in rows:

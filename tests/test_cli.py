@@ -311,6 +311,8 @@ def test_demo_prints_the_path_and_wall_time(capsys):
         assert cols[-2] == "compiled"
         assert float(cols[-1]) > 0.0  # wall [s]
     assert "wall [s]" in text and "total wall time" in text
+    oracle = next(ln for ln in text.splitlines() if ln.startswith("HOCBF oracle "))
+    assert oracle.split()[-2] == "-"  # the yardstick on the true state has no compiled path to report
     total = float(text.split("total wall time")[1].split()[0])
     assert total >= sum(float(c[-1]) for c in rows.values()) - 0.1
 
