@@ -51,14 +51,17 @@ def soak(steps: int, seed: int = 0, reset_prob: float = 2e-4, env_kwargs: dict[s
     obs, _ = env.reset(seed=seed)
     hold, u = 0, np.zeros(7)
     rss0 = heap0 = None
+    if use_tracemalloc:
+        import tracemalloc
+
+        # traced from the start, compared from the warm-up on: an object allocated before the
+        # snapshot and replaced after it (a per-episode table) then counts as -old +new, not +new
+        tracemalloc.start()
     t0 = time.perf_counter()
     for k in range(steps):
         if k == warmup:  # after the kernels compiled and the caches filled
             rss0 = rss_mib()
             if use_tracemalloc:
-                import tracemalloc
-
-                tracemalloc.start()
                 heap0 = tracemalloc.take_snapshot()
         if hold <= 0:
             u = rng.uniform(-0.3 * tau, 0.3 * tau)
