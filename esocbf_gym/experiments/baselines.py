@@ -48,7 +48,7 @@ import numpy as np
 
 from esocbf_gym.safety.barriers import SphereBarrier
 from esocbf_gym.filter.config import FilterConfig
-from esocbf_gym.safety.qp import SafetyQP
+from esocbf_gym.safety.qp import FALLBACK_STATUSES, SafetyQP
 from esocbf_gym.models.robot_model import PinocchioRobotModel
 
 __all__ = ["FiniteDifferenceHOCBF", "OracleHOCBF", "BASELINES", "BASELINE_LABELS", "make_baseline"]
@@ -97,8 +97,10 @@ class _HOCBFBaseline(gym.Wrapper):
                             if cfg.velocity_limit_scale > 0 else None)
         self._A = np.zeros((rows, n))
         self._b = np.zeros(rows)
+        # the obstacle rows first, relaxed last (as the filter's)
         self.qp = SafetyQP(n, rows, -self.torque_limits, self.torque_limits, solver=cfg.solver,
-                           fast_path=cfg.fast_path, slack_weight=cfg.slack_weight)
+                           fast_path=cfg.fast_path, slack_weight=cfg.slack_weight, priority_rows=self._K)
+        self._fallbacks = dict.fromkeys(FALLBACK_STATUSES, 0)
         self._state = np.zeros((3, n))  # q, q̇, Δd used by the next QP
         self._k = 0
         self._ready = False
@@ -124,6 +126,7 @@ class _HOCBFBaseline(gym.Wrapper):
         obs, info = self.env.reset(seed=seed, options=options)
         self._k = 0
         self._reset_state(obs, info)
+        self._fallbacks = dict.fromkeys(FALLBACK_STATUSES, 0)
         self._ready = True
         info = dict(info)
         z = np.zeros(self.n)
@@ -175,6 +178,8 @@ class _HOCBFBaseline(gym.Wrapper):
 
     def _diag(self, u_nom: np.ndarray, u: np.ndarray, rows: Any, status: str, solve_time: float) -> dict[str, Any]:
         K = self._K
+        if status in self._fallbacks:
+            self._fallbacks[status] += 1
         return {
             "u_nom": np.array(u_nom, float),
             "u_safe": np.array(u, float),
@@ -188,6 +193,7 @@ class _HOCBFBaseline(gym.Wrapper):
             "phase": "active",
             "hold_expired": False,
             "t": self._k * self.dt,
+            "fallbacks": dict(self._fallbacks),
         }
 
 

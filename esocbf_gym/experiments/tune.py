@@ -315,12 +315,13 @@ SPACE = {  # name -> (low, high) of a log-uniform factor or value
 def candidate_config(preset: Mapping[str, Any], point: Mapping[str, float]) -> dict[str, Any]:
     """FilterConfig fields of a search point: the preset with ω and δ scaled, k1, k2 set and the
     margin's envelope rate = factor × the preset's rate (min(k1, k2) where it is None; factor 1:
-    the preset's own setting)."""
+    the preset's own setting). A preset without ω (the certified default derives it) keeps None."""
     from esocbf_gym.filter.config import FilterConfig
 
     base = FilterConfig.from_dict(dict(preset))
     fields = dict(preset)
-    fields["omega"] = [round(w * float(point["omega_factor"]), 6) for w in base.omega]
+    if base.omega is not None:  # None: the certified mode derives ω from its assumptions, unscaled
+        fields["omega"] = [round(w * float(point["omega_factor"]), 6) for w in base.omega]
     fields["delta"] = round(base.delta * float(point["delta_factor"]), 6)
     fields["k1"] = round(float(point["k1"]), 6)
     fields["k2"] = round(float(point["k2"]), 6)
