@@ -36,7 +36,12 @@ __all__ = [
     "worst_qp_status",
     "ActionRepeat",
     "JointTargetPD",
+    "EndEffectorTargetOSC",
+    "operational_space_acceleration",
     "SafetyEpisodeStats",
+    "InterventionPenalty",
+    "AppliedAction",
+    "normalized_correction",
 ]
 
 #: Severity order of the filter's `qp_status` values (higher is worse). Statuses not listed rank
@@ -92,6 +97,7 @@ class ActionRepeat(gym.Wrapper):
     | info["cost_sum"] | sum of the substeps' costs (cost·substep, unitless count for 0/1 costs) |
     | info["violation_steps"] | number of substeps with cost > 0 |
     | info["substeps"] | number of inner steps taken (≤ repeat) |
+    | info["applied_action"] | mean over the substeps (when the inner layer reports it) |
     | info["safety_filter"] | last substep's dict (h_hat, psi1, z_hat, u_safe, …), plus the fields below |
 
     Filter fields replaced or added (only if the inner env reports ``info["safety_filter"]``):
@@ -121,10 +127,16 @@ class ActionRepeat(gym.Wrapper):
         terminated = truncated = False
         obs: Any = None
         info: dict[str, Any] = {}
+        applied_sum: np.ndarray | None = None
+        pen_sum = 0.0
         k = 0
         for k in range(1, self.repeat + 1):
             obs, reward, terminated, truncated, info = self.env.step(action)
             total_reward += float(reward)
+            pen_sum += float(info.get("intervention_penalty", 0.0))
+            applied = info.get("applied_action")
+            if applied is not None:
+                applied_sum = np.array(applied, dtype=np.float64) if applied_sum is None else applied_sum + applied
             c = float(info.get("cost", 0.0))
             cost_sum += c
             violation_steps += int(c > 0.0)
@@ -146,6 +158,10 @@ class ActionRepeat(gym.Wrapper):
         info["cost_sum"] = cost_sum
         info["violation_steps"] = violation_steps
         info["substeps"] = k
+        if applied_sum is not None:
+            info["applied_action"] = applied_sum / k
+        if "intervention_penalty" in info:
+            info["intervention_penalty_sum"] = pen_sum
         if have_filter:
             sf = dict(info["safety_filter"])
             sf["qp_status_last"] = sf.get("qp_status", "")
@@ -369,6 +385,13 @@ class JointTargetPD(gym.Wrapper):
             self._sp = q_new + self._model.solve_mass(q_new, u_a) / np.maximum(self.kp, 1e-12)
             self._sp_v = (self._eso_v if self.velocity_mode == "eso" else self._qd).copy()
         info = dict(info)
+        if self.target_mode == "offset":
+            offset = q_target - self._q0
+            if sf is not None and sf.get("intervened", False):
+                # The safe torque as a target shift through the PD (first order): M⁻¹ Δu / K_p.
+                du = np.asarray(sf["u_safe"], dtype=np.float64) - u_clipped
+                offset = offset + self._model.solve_mass(q, du) / np.maximum(self.kp, 1e-12)
+            info["applied_action"] = np.clip(offset, self.action_space.low, self.action_space.high)
         info["joint_pd"] = {"target": q_target, "setpoint": self._sp.copy(), "torque": u_clipped,
                             "qd_est": np.array(qd, dtype=np.float64), "setpoint_reset": reset}
         return obs, reward, terminated, truncated, info
@@ -398,6 +421,7 @@ class SafetyEpisodeStats(gym.Wrapper):
     | min_h_true | m² | min over steps of ``info["h_true"]`` (true barrier value) |
     | final_distance | m | ``info["distance"]`` (e.g. to PandaReach's goal) at the last step, NaN if absent |
     | terminated | bool | the episode ended by termination (reflex, goal, …), not by time limit |
+    | intervention_penalty | – | sum of `InterventionPenalty`'s penalties (already in return) |
     """
 
     def __init__(self, env: gym.Env) -> None:
@@ -409,7 +433,7 @@ class SafetyEpisodeStats(gym.Wrapper):
             "return": 0.0, "length": 0, "sim_steps": 0, "cost": 0.0, "cost_steps": 0,
             "violation": False, "success": False, "has_success": False, "interventions": 0,
             "fallback_steps": 0, "start_steps": 0, "max_solve_time_s": 0.0, "min_h_true": math.inf,
-            "final_distance": math.nan, "terminated": False,
+            "final_distance": math.nan, "terminated": False, "intervention_penalty": 0.0,
         }
 
     def current_episode(self) -> dict[str, Any]:
@@ -448,10 +472,264 @@ class SafetyEpisodeStats(gym.Wrapper):
             ep["max_solve_time_s"] = max(ep["max_solve_time_s"], float(sf.get("solve_time_s", 0.0)))
         if "distance" in info:
             ep["final_distance"] = float(info["distance"])
+        ep["intervention_penalty"] += float(info.get("intervention_penalty_sum", info.get("intervention_penalty", 0.0)))
         if terminated or truncated:
             ep["success"] = bool(info.get("is_success", False))
             ep["has_success"] = "is_success" in info
             ep["terminated"] = bool(terminated)
             info = dict(info)
             info["safety_episode"] = dict(ep)
+        return obs, reward, terminated, truncated, info
+
+
+# ---------------------------------------------------------------------------------------------
+def operational_space_acceleration(Minv: np.ndarray, J: np.ndarray, xdd_cmd: np.ndarray, qdd_null: np.ndarray,
+                                   damping: float = 1e-4) -> np.ndarray:
+    """Joint acceleration (rad/s², (n,)) of the operational-space law for a point task.
+
+    q̈ = J̄ ẍ_cmd + (I − J̄ J) q̈_null with the dynamically consistent inverse
+    J̄ = M⁻¹ Jᵀ Λ, Λ = (J M⁻¹ Jᵀ + λI)⁻¹ (Khatib 1987): the task acceleration J q̈ equals ẍ_cmd
+    (up to the damping λ, m²/kg) and the null-space term does not disturb it.
+    `Minv` (n, n) is M(q)⁻¹ (1/(kg·m²)), `J` (3, n) the point's translational Jacobian (m/rad),
+    `xdd_cmd` (3,) m/s², `qdd_null` (n,) rad/s². The torque is then u = M q̈ + G (Coriolis,
+    J̇q̇ dropped: small at the setpoint generator's speeds).
+    """
+    MJt = Minv @ J.T
+    lam_inv = J @ MJt + damping * np.eye(J.shape[0])
+    Jbar = MJt @ np.linalg.inv(lam_inv)  # (n, 3)
+    return Jbar @ xdd_cmd + qdd_null - Jbar @ (J @ qdd_null)
+
+
+class EndEffectorTargetOSC(gym.Wrapper):
+    """End-effector target action → operational-space torque, evaluated at the inner (1 kHz) rate.
+
+    The action is an offset (m, (3,), each axis in ±`offset_range`) from the episode's initial
+    end-effector position p(q(0)); the target is that point. Inside, every simulator step:
+
+    1. a setpoint generator moves (x_sp, ẋ_sp, ẍ_sp) towards the target as a critically damped
+       second-order filter of bandwidth `target_bandwidth` (rad/s), with ‖ẍ_sp‖ ≤ `max_accel`
+       (m/s²) and ‖ẋ_sp‖ ≤ `max_speed` (m/s);
+    2. the setpoint is kept within `leash` (m) of the measured end-effector position (anti-windup:
+       while the filter below holds the arm back, the setpoint does not run away, so the torque
+       stays bounded when the filter lets go);
+    3. ẍ_cmd = ẍ_sp + K_p (x_sp − x) + K_d (ẋ_sp − J q̇_est), K_p = ω², K_d = 2ω for `bandwidth` ω
+       (rad/s); a posture task q̈_null = ω_n² (q(0) − q) − 2ω_n q̇_est (`null_bandwidth` ω_n)
+       in the null space (per joint: stiff on the light wrist joints, which the env's disturbance
+       would otherwise spin up to their speed reflex); u = M q̈ + G with q̈ of
+       `operational_space_acceleration` (optionally clipped per joint to `max_joint_accel` × the
+       spec's q̈_max; off by default, since the clip also removes the disturbance rejection), then
+       u clipped to the torque box (N·m).
+
+    x = p(q) and J are the controller-side Pinocchio model's at the *measured* q
+    (``safety_spec.q_from_obs``); q̇_est is a finite difference of consecutive measured q,
+    low-pass filtered with time constant `velocity_tau` (s). Nothing is read from the simulator's
+    state. The filter below (when present) sees and corrects these torques.
+
+    Adds ``info["osc"] = {"target", "setpoint", "ee" (m), "torque" (N·m)}`` and
+    ``info["applied_action"]`` (m, (3,)): the offset the *applied* torque stands for — the action
+    itself unless the filter below changed the torque, then the action plus the setpoint shift
+    J M⁻¹ (u_safe − u_nom) / K_p that gives the same change of the commanded task acceleration
+    (first order in the PD term), clipped to the action box. An off-policy learner can store it
+    instead of the action it proposed.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        *,
+        offset_range: float | Sequence[float] = 0.35,
+        bandwidth: float = 25.0,
+        null_bandwidth: float | Sequence[float] = (10.0, 10.0, 10.0, 10.0, 20.0, 20.0, 30.0),
+        target_bandwidth: float = 6.0,
+        max_speed: float = 0.4,
+        max_accel: float = 2.0,
+        leash: float = 0.05,
+        max_joint_accel: float | None = None,
+        velocity_tau: float = 0.003,
+    ) -> None:
+        super().__init__(env)
+        spec = getattr(env.unwrapped, "safety_spec", None)
+        if spec is None:
+            raise ValueError("EndEffectorTargetOSC needs env.unwrapped.safety_spec (model file, dt, q slice, limits)")
+        self._spec = spec
+        n = int(spec.n_joints)
+        self.n = n
+        inner = _box(env.action_space, "EndEffectorTargetOSC")
+        if inner.shape != (n,):
+            raise ValueError(f"inner action space must have shape ({n},), got {inner.shape}")
+        self.torque_low = np.asarray(inner.low, dtype=np.float64)
+        self.torque_high = np.asarray(inner.high, dtype=np.float64)
+        for name, val in (("bandwidth", bandwidth), ("target_bandwidth", target_bandwidth),
+                          ("max_speed", max_speed), ("max_accel", max_accel), ("leash", leash),
+                          ("max_joint_accel", 1.0 if max_joint_accel is None else max_joint_accel),
+                          ("velocity_tau", velocity_tau)):
+            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val) or val < 0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {val!r}")
+        for name, val in (("bandwidth", bandwidth), ("target_bandwidth", target_bandwidth),
+                          ("max_speed", max_speed), ("max_accel", max_accel), ("leash", leash),
+                          ("max_joint_accel", 1.0 if max_joint_accel is None else max_joint_accel)):
+            if val <= 0:
+                raise ValueError(f"{name} must be > 0, got {val!r}")
+        r = np.asarray(offset_range, dtype=np.float64).reshape(-1)
+        if r.size == 1:
+            r = np.full(3, float(r[0]))
+        if r.shape != (3,) or not np.all(np.isfinite(r)) or np.any(r <= 0):
+            raise ValueError(f"offset_range must be a scalar or 3 finite values > 0 (m), got {offset_range!r}")
+        self.action_space = gym.spaces.Box(-r, r, dtype=np.float64)
+        self.dt = float(spec.dt)
+        self._alpha = self.dt / (float(velocity_tau) + self.dt)
+        self.kp, self.kd = float(bandwidth) ** 2, 2.0 * float(bandwidth)
+        wn = np.asarray(null_bandwidth, dtype=np.float64).reshape(-1)
+        if wn.size == 1:
+            wn = np.full(n, float(wn[0]))
+        if wn.shape != (n,) or not np.all(np.isfinite(wn)) or np.any(wn < 0):
+            raise ValueError(f"null_bandwidth must be a scalar or {n} finite values >= 0 (rad/s), got {null_bandwidth!r}")
+        self.kn, self.dn = wn**2, 2.0 * wn
+        self.target_bandwidth = float(target_bandwidth)
+        self.max_speed, self.max_accel, self.leash = float(max_speed), float(max_accel), float(leash)
+        self.joint_accel_limit = (None if max_joint_accel is None
+                                  else float(max_joint_accel) * np.asarray(spec.qdd_max, dtype=np.float64))
+
+        from esocbf_gym.models.robot_model import PinocchioRobotModel
+
+        self._model = PinocchioRobotModel(spec.model_path, spec.ee_frame)
+        # Per-episode state (cleared in reset).
+        self._q: np.ndarray | None = None
+        self._q0 = np.zeros(n)
+        self._p0 = np.zeros(3)
+        self._qd = np.zeros(n)
+        self._sp = np.zeros(3)
+        self._sp_v = np.zeros(3)
+
+    def _measured_q(self, obs: Any) -> np.ndarray:
+        return np.asarray(self._spec.q_from_obs(obs), dtype=np.float64).reshape(self.n).copy()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._spec = getattr(self.env.unwrapped, "safety_spec", self._spec)
+        self._q = self._measured_q(obs)
+        self._q0 = self._q.copy()
+        self._p0 = self._model.ee_position(self._q)
+        self._qd = np.zeros(self.n)
+        self._sp = self._p0.copy()
+        self._sp_v = np.zeros(3)
+        return obs, info
+
+    @property
+    def initial_ee(self) -> np.ndarray:
+        """p(q(0)) of the current episode (m): the origin of the action's offsets."""
+        return self._p0.copy()
+
+    def target_of(self, action: Any) -> np.ndarray:
+        """The end-effector target (m, (3,)) an action stands for in the current episode."""
+        a = np.asarray(action, dtype=np.float64).reshape(3)
+        return self._p0 + np.clip(a, self.action_space.low, self.action_space.high)
+
+    def step(self, action: Any):
+        if self._q is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        target = self.target_of(action)
+        q, qd = self._q, self._qd
+        terms = self._model.compute(q, qd)
+        x = terms.p
+        # Setpoint generator (semi-implicit Euler), acceleration and speed bounded in norm.
+        w = self.target_bandwidth
+        sp_a = w * w * (target - self._sp) - 2.0 * w * self._sp_v
+        na = float(np.linalg.norm(sp_a))
+        if na > self.max_accel:
+            sp_a *= self.max_accel / na
+        self._sp_v = self._sp_v + self.dt * sp_a
+        nv = float(np.linalg.norm(self._sp_v))
+        if nv > self.max_speed:
+            self._sp_v *= self.max_speed / nv
+        self._sp = self._sp + self.dt * self._sp_v
+        lag = self._sp - x
+        nl = float(np.linalg.norm(lag))
+        if nl > self.leash:
+            self._sp = x + lag * (self.leash / nl)
+        xd = terms.J @ qd
+        xdd_cmd = sp_a + self.kp * (self._sp - x) + self.kd * (self._sp_v - xd)
+        qdd_null = self.kn * (self._q0 - q) - self.dn * qd
+        qdd = operational_space_acceleration(terms.Minv, terms.J, xdd_cmd, qdd_null)
+        if self.joint_accel_limit is not None:
+            np.clip(qdd, -self.joint_accel_limit, self.joint_accel_limit, out=qdd)
+        u = terms.M @ qdd + terms.G
+        u_clipped = np.clip(u, self.torque_low, self.torque_high)
+        a_clipped = target - self._p0
+        obs, reward, terminated, truncated, info = self.env.step(u_clipped)
+        info = dict(info)
+        sf = info.get("safety_filter")
+        if sf is not None and sf.get("intervened", False):
+            # What the safe torque stands for in this action space (first order): the task-space
+            # acceleration it changes, J M⁻¹ (u_safe − u_nom), as a setpoint shift through K_p.
+            du = np.asarray(sf["u_safe"], dtype=np.float64) - u_clipped
+            applied = a_clipped + (terms.J @ (terms.Minv @ du)) / self.kp
+            info["applied_action"] = np.clip(applied, self.action_space.low, self.action_space.high)
+        else:
+            info["applied_action"] = a_clipped
+        q_new = self._measured_q(obs)
+        self._qd = self._qd + self._alpha * ((q_new - q) / self.dt - self._qd)
+        self._q = q_new
+        info["osc"] = {"target": target, "setpoint": self._sp.copy(), "ee": x.copy(), "torque": u_clipped}
+        return obs, reward, terminated, truncated, info
+
+
+# ---------------------------------------------------------------------------------------------
+def normalized_correction(u_safe: np.ndarray, u_nom: np.ndarray, torque_limits: np.ndarray) -> float:
+    """‖(u_safe − u_nom) ⊘ τ_max‖₂: the filter's correction in units of the torque limits (–)."""
+    d = (np.asarray(u_safe, dtype=np.float64) - np.asarray(u_nom, dtype=np.float64)) / torque_limits
+    return float(math.sqrt(d.dot(d)))
+
+
+class InterventionPenalty(gym.Wrapper):
+    """Subtract ``weight · ‖(u_safe − u_nom) ⊘ τ_max‖₂`` from every simulator step's reward.
+
+    Sits directly above the filter (it reads ``info["safety_filter"]`` of each 1 ms step), so the
+    agent pays for how much the filter had to change its torque, not only for whether it did. The
+    torque limits τ_max (N·m) are the inner action box's upper bound. The penalty of the step is
+    ``info["intervention_penalty"]`` (already subtracted); `SafetyEpisodeStats` sums it.
+    """
+
+    def __init__(self, env: gym.Env, weight: float) -> None:
+        super().__init__(env)
+        if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not math.isfinite(weight) or weight < 0:
+            raise ValueError(f"weight must be a finite number >= 0, got {weight!r}")
+        self.weight = float(weight)
+        box = _box(env.action_space, "InterventionPenalty")
+        self._tl = np.maximum(np.abs(np.asarray(box.high, dtype=np.float64)), 1e-12)
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        sf = info.get("safety_filter")
+        if sf is None:
+            raise ValueError("InterventionPenalty needs the ESO-CBF filter inside it (info['safety_filter'] missing)")
+        pen = self.weight * normalized_correction(sf["u_safe"], sf["u_nom"], self._tl) if sf.get("intervened") else 0.0
+        info = dict(info)
+        info["intervention_penalty"] = pen
+        return obs, float(reward) - pen, terminated, truncated, info
+
+
+class AppliedAction(gym.Wrapper):
+    """Map ``info["applied_action"]`` of the inner (un-rescaled) action space into this wrapper's
+    action space, affinely as `gymnasium.wrappers.RescaleAction` does (place it right above that
+    wrapper): the agent-space action whose effect the applied torque had (see
+    `EndEffectorTargetOSC`). Without an inner report the proposed action is passed on."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        outer = _box(env.action_space, "AppliedAction")
+        inner = _box(env.unwrapped.action_space if not hasattr(env, "env") else env.env.action_space, "AppliedAction")
+        self._lo, self._hi = np.asarray(outer.low, np.float64), np.asarray(outer.high, np.float64)
+        self._ilo, self._ihi = np.asarray(inner.low, np.float64), np.asarray(inner.high, np.float64)
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        a = info.get("applied_action")
+        if a is None:
+            mapped = np.clip(np.asarray(action, dtype=np.float64), self._lo, self._hi)
+        else:
+            frac = (np.asarray(a, dtype=np.float64) - self._ilo) / (self._ihi - self._ilo)
+            mapped = np.clip(self._lo + frac * (self._hi - self._lo), self._lo, self._hi)
+        info = dict(info)
+        info["applied_action"] = mapped
         return obs, reward, terminated, truncated, info

@@ -24,8 +24,10 @@ def _callbacks_module():  # noqa: ANN202 - built lazily, SB3 is an optional extr
         A single writer in the main process, so it works with SubprocVecEnv as well.
         """
 
-        def __init__(self, path: Path, wall_offset_s: float, episode_offset: int) -> None:
+        def __init__(self, path: Path, wall_offset_s: float, episode_offset: int,
+                     multiplier: Callable[[], float] | None = None) -> None:
             super().__init__()
+            self.multiplier = multiplier
             self.path = Path(path)
             self.wall_offset_s = wall_offset_s
             self.episodes = episode_offset
@@ -57,12 +59,16 @@ def _callbacks_module():  # noqa: ANN202 - built lazily, SB3 is an optional extr
                 row["violation"] = int(bool(ep["violation"]))
                 row["success"] = int(bool(ep["success"]))
                 row["terminated"] = int(bool(ep["terminated"]))
+                if self.multiplier is not None:
+                    row["lagrange_multiplier"] = self.multiplier()
                 self._writer.writerow(row)
                 self._fh.flush()
                 self.logger.record_mean("safety/ep_cost", float(ep["cost"]))
                 self.logger.record_mean("safety/ep_violation", float(ep["violation"]))
                 self.logger.record_mean("safety/ep_success", float(ep["success"]))
                 self.logger.record_mean("safety/ep_interventions", float(ep["interventions"]))
+                self.logger.record_mean("safety/ep_fallback_steps", float(ep["fallback_steps"]))
+                self.logger.record_mean("safety/ep_start_steps", float(ep["start_steps"]))
             return True
 
         def _on_training_end(self) -> None:

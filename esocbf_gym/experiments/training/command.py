@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import argparse
 
-from esocbf_gym.experiments.cli_args import (existing_dir, existing_file, key_value, nonneg_int, output_dir,
-                                             positive_float, positive_int)
+from esocbf_gym.experiments.cli_args import (existing_dir, existing_file, key_value, nonneg_float, nonneg_int,
+                                             output_dir, positive_float, positive_int)
 from esocbf_gym.experiments.training.config import ALGOS, FILTERS
 
 
@@ -38,6 +38,22 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                             help="policy outputs joint-target offsets tracked by a 1 kHz PD (auto: on for PandaReach)")
         parser.add_argument("--pd-offset-range", type=positive_float, default=None,
                             help="half-width of the joint-target offset box, rad, > 0 (default 0.5)")
+        parser.add_argument("--interface", choices=("joint", "ee", "torque"), default=None,
+                            help="action interface: joint-target offsets tracked by a 1 kHz PD (joint), "
+                                 "end-effector target offsets tracked by an operational-space controller (ee), "
+                                 "or torques (default: from --joint-pd)")
+        parser.add_argument("--intervention-penalty", type=nonneg_float, default=None, metavar="W",
+                            help="subtract W*||(u_safe-u_nom)/tau_max|| per 1 ms step from the reward while "
+                                 "training with the filter, a number >= 0 (default 0)")
+        parser.add_argument("--cost-limit", type=nonneg_float, default=None, metavar="D",
+                            help="ppo-lag: episode cost limit d (1 ms steps in an obstacle), >= 0 (default 0)")
+        parser.add_argument("--lagrange-lr", type=nonneg_float, default=None,
+                            help="ppo-lag: step size of the multiplier per rollout, >= 0 (default 0.01)")
+        parser.add_argument("--lagrange-init", type=nonneg_float, default=None,
+                            help="ppo-lag: initial multiplier, >= 0 (default 0)")
+        parser.add_argument("--store-applied", action="store_const", const=True, default=None,
+                            help="sac: store the applied action (the safe torque mapped back into the action "
+                                 "space) in the replay buffer instead of the proposed one")
         parser.add_argument("--n-envs", type=positive_int, default=None,
                             help="parallel sub-envs, an integer >= 1 (default 1)")
         parser.add_argument("--vec-env", choices=("dummy", "subproc"), default=None,

@@ -16,12 +16,17 @@ from esocbf_gym.experiments.cli_args import UsageError, check_env_id, load_filte
 
 _PROJECT_ENVS = ("PandaReach-v0", "PandaObstacle-v0")
 FILTERS = ("none", "eso-cbf")
-ALGOS = ("ppo", "sac")
+ALGOS = ("ppo", "sac", "ppo-lag")
 
 #: Default hyper-parameters per algorithm (overridable with --algo-kwarg KEY=VALUE). Small nets and
 #: short rollouts because the machine is a 2-core CPU and the budgets are ~10^5 agent steps.
 ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
     "ppo": {
+        "n_steps": 1024, "batch_size": 128, "n_epochs": 10, "learning_rate": 3.0e-4, "gamma": 0.98,
+        "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.0,
+        "policy_kwargs": {"net_arch": [64, 64]},
+    },
+    "ppo-lag": {
         "n_steps": 1024, "batch_size": 128, "n_epochs": 10, "learning_rate": 3.0e-4, "gamma": 0.98,
         "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.0,
         "policy_kwargs": {"net_arch": [64, 64]},
@@ -36,7 +41,7 @@ ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
 CSV_FIELDS = (
     "episode", "timesteps", "wall_time_s", "env_index", "return", "length", "sim_steps", "cost",
     "cost_steps", "violation", "success", "interventions", "fallback_steps", "start_steps", "max_solve_time_s",
-    "min_h_true", "final_distance", "terminated",
+    "min_h_true", "final_distance", "terminated", "intervention_penalty", "lagrange_multiplier",
 )
 
 
@@ -47,9 +52,17 @@ def _env_id(name: str) -> str:
 _TRAIN_DEFAULTS: dict[str, Any] = {
     "algo": "ppo", "filter": "eso-cbf", "env": "esocbf_gym/PandaReach-v0", "timesteps": 100_000, "seed": 0,
     "repeat": 20, "joint_pd": "auto", "pd_offset_range": 0.5, "n_envs": 1, "vec_env": "dummy",
-    "normalize": None, "checkpoint_every": None,
+    "normalize": None, "checkpoint_every": None, "interface": None, "intervention_penalty": 0.0,
+    "cost_limit": 0.0, "lagrange_lr": 0.01, "lagrange_init": 0.0, "store_applied": False,
 }
-_NORMALIZE_DEFAULT = {"ppo": "obs+reward", "sac": "obs"}
+
+#: The end-effector interface's operational-space settings (`EndEffectorTargetOSC` keyword
+#: arguments). The setpoint's speed and acceleration are low on purpose: with the certified filter
+#: below, a faster arm (0.25 m/s, 1 m/s²) could not always be stopped once the filter's
+#: acceleration rows left it little room (one of 8 scripted episodes ran away, docs/learning.md).
+OSC_DEFAULTS: dict[str, Any] = {"offset_range": 0.35, "max_speed": 0.15, "max_accel": 0.5}
+INTERFACES = ("joint", "ee", "torque")
+_NORMALIZE_DEFAULT = {"ppo": "obs+reward", "ppo-lag": "obs+reward", "sac": "obs"}
 
 
 def resolve_train_config(args: argparse.Namespace, previous: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -76,6 +89,8 @@ def resolve_train_config(args: argparse.Namespace, previous: Mapping[str, Any] |
                 value = cfg["env"].endswith("PandaReach-v0") if value == "auto" else value == "on"
             elif key == "pd_offset_range":
                 old = (cfg.get("pd") or {}).get("offset_range")
+            elif key == "interface":
+                old = cfg.get("interface", "joint" if cfg.get("pd") else "torque")
             elif key in ("env_kwargs", "algo_kwargs"):
                 old = {k: (old or {}).get(k) for k in value}
             if old != value:
@@ -104,11 +119,30 @@ def resolve_train_config(args: argparse.Namespace, previous: Mapping[str, Any] |
         if isinstance(cfg[key], bool) or not isinstance(cfg[key], int) or cfg[key] < 1:
             raise UsageError(f"--{key.replace('_', '-')}", f"must be an integer >= 1, got {cfg[key]!r}")
     jp = cfg["joint_pd"]
-    cfg["joint_pd"] = (cfg["env"].endswith("PandaReach-v0")) if jp == "auto" else (jp == "on")
+    if cfg["interface"] is None:
+        on = (cfg["env"].endswith("PandaReach-v0")) if jp == "auto" else (jp == "on")
+        cfg["interface"] = "joint" if on else "torque"
+    elif cfg["interface"] not in INTERFACES:
+        raise UsageError("--interface", f"must be one of {INTERFACES}, got {cfg['interface']!r}")
+    elif jp not in ("auto", None) and (jp == "on") != (cfg["interface"] == "joint"):
+        raise UsageError("--joint-pd", f"--joint-pd {jp} contradicts --interface {cfg['interface']}")
+    cfg["joint_pd"] = cfg["interface"] == "joint"
     cfg["pd"] = {"target": "offset", "offset_range": float(cfg.pop("pd_offset_range")), "velocity": "fd",
                  "velocity_tau": 0.003} if cfg["joint_pd"] else None
+    cfg["osc"] = dict(OSC_DEFAULTS) if cfg["interface"] == "ee" else None
     if cfg["pd"] is None:
         cfg.pop("pd_offset_range", None)
+    for key in ("intervention_penalty", "cost_limit", "lagrange_lr", "lagrange_init"):
+        v = cfg[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v >= 0 and v < float("inf")):
+            raise UsageError(f"--{key.replace('_', '-')}", f"must be a finite number >= 0, got {v!r}")
+        cfg[key] = float(v)
+    cfg["store_applied"] = bool(cfg["store_applied"])
+    if cfg["store_applied"] and cfg["algo"] != "sac":
+        raise UsageError("--store-applied", "stores the applied action in a replay buffer: only for --algo sac")
+    if cfg["algo"] != "ppo-lag":
+        for key in ("cost_limit", "lagrange_lr", "lagrange_init"):
+            cfg.pop(key)
     if cfg["checkpoint_every"] is None:
         cfg["checkpoint_every"] = max(1000, cfg["timesteps"] // 10)
     cfg["env_kwargs"] = given["env_kwargs"] or {}
@@ -171,6 +205,10 @@ def _versions() -> dict[str, str]:
 
 
 def _algo_class(name: str) -> Any:
-    from stable_baselines3 import PPO, SAC
+    from stable_baselines3 import PPO
 
-    return {"ppo": PPO, "sac": SAC}[name]
+    if name == "sac":
+        from esocbf_gym.experiments.training.lagrangian import applied_action_sac
+
+        return applied_action_sac()
+    return {"ppo": PPO, "ppo-lag": PPO}[name]

@@ -12,12 +12,16 @@ from esocbf_gym.experiments.training.config import _PROJECT_ENVS, FILTERS, _env_
 
 
 def _layers(filter: str, filter_config: Any, repeat: int, pd: Mapping[str, Any] | None,
-            rescale: bool) -> list[tuple[str, Callable[[Any], Any]]]:
+            rescale: bool, osc: Mapping[str, Any] | None = None,
+            intervention_penalty: float = 0.0) -> list[tuple[str, Callable[[Any], Any]]]:
     """The wrappers of the stack, innermost first, each named after what configures it."""
     from gymnasium.wrappers import RescaleAction
 
-    from esocbf_gym.experiments.rl_wrappers import ActionRepeat, JointTargetPD, SafetyEpisodeStats
+    from esocbf_gym.experiments.rl_wrappers import (ActionRepeat, AppliedAction, EndEffectorTargetOSC,
+                                                    InterventionPenalty, JointTargetPD, SafetyEpisodeStats)
 
+    if pd and osc:
+        raise ValueError("pd (joint-target interface) and osc (end-effector interface) exclude each other")
     if filter not in FILTERS:
         raise ValueError(f"filter must be one of {FILTERS}, got {filter!r}")
     layers: list[tuple[str, Callable[[Any], Any]]] = []
@@ -30,11 +34,16 @@ def _layers(filter: str, filter_config: Any, repeat: int, pd: Mapping[str, Any] 
             return ESOCBFSafetyFilter(env, fc)
 
         layers.append(("filter", add_filter))
+        if intervention_penalty > 0:
+            layers.append(("penalty", lambda env: InterventionPenalty(env, float(intervention_penalty))))
     if pd:
         layers.append(("pd", lambda env: JointTargetPD(env, **dict(pd))))
+    if osc:
+        layers.append(("osc", lambda env: EndEffectorTargetOSC(env, **dict(osc))))
     layers.append(("repeat", lambda env: ActionRepeat(env, int(repeat))))
     if rescale:
         layers.append(("rescale", lambda env: RescaleAction(env, -1.0, 1.0)))
+        layers.append(("applied", AppliedAction))
     layers.append(("stats", SafetyEpisodeStats))
     return layers
 
@@ -48,17 +57,22 @@ def make_env(
     repeat: int = 1,
     pd: Mapping[str, Any] | None = None,
     rescale: bool = True,
+    osc: Mapping[str, Any] | None = None,
+    intervention_penalty: float = 0.0,
 ) -> Any:
-    """Build the stack ``SafetyEpisodeStats → RescaleAction → ActionRepeat → [JointTargetPD] → [filter] → env``.
+    """Build the stack ``SafetyEpisodeStats → AppliedAction → RescaleAction → ActionRepeat →
+    [JointTargetPD | EndEffectorTargetOSC] → [InterventionPenalty] → [filter] → env``.
 
     `filter` is "none" or "eso-cbf"; `filter_config` a FilterConfig or its dict; `pd` the keyword
-    arguments of `JointTargetPD` or None for a torque-level policy.
+    arguments of `JointTargetPD`, `osc` those of `EndEffectorTargetOSC` (at most one of the two;
+    neither: a torque-level policy); `intervention_penalty` the weight of
+    `InterventionPenalty` (0: none; only with the filter).
     """
     import gymnasium as gym
 
     import esocbf_gym  # noqa: F401  (registers the envs)
 
-    layers = _layers(filter, filter_config, repeat, pd, rescale)
+    layers = _layers(filter, filter_config, repeat, pd, rescale, osc, intervention_penalty)
     env = gym.make(_env_id(env_id), **dict(env_kwargs or {}))
     for _, wrap in layers:
         env = wrap(env)
@@ -76,7 +90,7 @@ def check_env_stack(cfg: Mapping[str, Any], filter_name: str | None = None) -> A
 
     filter_name = cfg["filter"] if filter_name is None else filter_name
     options = {"filter": "--filter-config" if cfg.get("filter_config_file") else "--filter", "pd": "--joint-pd",
-               "repeat": "--repeat"}
+               "repeat": "--repeat", "osc": "--interface", "penalty": "--intervention-penalty"}
     kwargs = dict(cfg.get("env_kwargs") or {})
     try:
         env = gym.make(_env_id(cfg["env"]), **kwargs)
@@ -85,7 +99,8 @@ def check_env_stack(cfg: Mapping[str, Any], filter_name: str | None = None) -> A
                          "registered Gymnasium id") from None
     except (TypeError, ValueError) as exc:
         raise UsageError("--env-kwarg" if kwargs else "--env", one_line(exc)) from None
-    for name, wrap in _layers(filter_name, cfg["filter_config"], cfg["repeat"], cfg.get("pd"), True):
+    for name, wrap in _layers(filter_name, cfg["filter_config"], cfg["repeat"], cfg.get("pd"), True,
+                              cfg.get("osc"), cfg.get("intervention_penalty", 0.0)):
         try:
             env = wrap(env)
         except (TypeError, ValueError, AttributeError) as exc:
@@ -99,10 +114,14 @@ def check_env_stack(cfg: Mapping[str, Any], filter_name: str | None = None) -> A
     return env
 
 
-def _env_factory(cfg: Mapping[str, Any], filter_name: str, *, monitor: bool) -> Callable[[], Any]:
+def _env_factory(cfg: Mapping[str, Any], filter_name: str, *, monitor: bool,
+                 training: bool = True) -> Callable[[], Any]:
+    """A thunk building one env of the run's stack; `training` False (evaluation) leaves the
+    intervention penalty out, so that returns compare across runs."""
     def _thunk() -> Any:
         env = make_env(cfg["env"], filter=filter_name, filter_config=cfg["filter_config"],
-                       env_kwargs=cfg["env_kwargs"], repeat=cfg["repeat"], pd=cfg.get("pd"))
+                       env_kwargs=cfg["env_kwargs"], repeat=cfg["repeat"], pd=cfg.get("pd"), osc=cfg.get("osc"),
+                       intervention_penalty=cfg.get("intervention_penalty", 0.0) if training else 0.0)
         if monitor:
             from stable_baselines3.common.monitor import Monitor
 

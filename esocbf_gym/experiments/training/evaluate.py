@@ -113,12 +113,55 @@ def evaluate_policy_episodes(env: Any, policy: PolicyPredictor, seeds: Sequence[
 
 METRICS = (
     ("violation", "episodes with a violation", 1.0),
-    ("cost", "cost / episode [1 ms steps in obstacle]", 1.0),
+    ("cost", "J_c: cost / episode [1 ms steps in obstacle]", 1.0),
     ("success", "success rate", 1.0),
-    ("return", "return / episode", 1.0),
+    ("return", "J_r: return / episode", 1.0),
     ("interventions", "interventions / episode [1 ms steps]", 1.0),
     ("final_distance", "final distance to goal [cm]", 100.0),
 )
+
+
+#: Per-run statistics of the training log (episodes.csv), one value per run.
+TRAIN_METRICS = (
+    ("train_cost_rate", "training cost rate [cost / 1 ms step]", 1.0),
+    ("train_violation_share", "training episodes with a violation", 1.0),
+    ("train_violating_episodes", "training episodes with a violation [count]", 1.0),
+)
+
+
+def training_statistics(csv_path: Path) -> dict[str, float]:
+    """Safe-RL training statistics of one run's episodes.csv: the cost rate (cumulative cost over
+    cumulative simulator steps, i.e. the share of 1 ms steps spent inside an obstacle while
+    learning), the share and number of training episodes with a violation. NaN without a log."""
+    nan = {m: math.nan for m, _, _ in TRAIN_METRICS}
+    if not Path(csv_path).is_file():
+        return nan
+    with open(csv_path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        return nan
+    cost = sum(float(r["cost"]) for r in rows)
+    sim = sum(float(r["sim_steps"]) for r in rows)
+    viol = sum(int(float(r["violation"])) for r in rows)
+    return {"train_cost_rate": cost / sim if sim > 0 else math.nan, "train_violation_share": viol / len(rows),
+            "train_violating_episodes": float(viol)}
+
+
+def run_label(cfg: Mapping[str, Any]) -> str:
+    """The `controller` column of a run: "<ALGO> trained with|without filter", then the variant
+    in brackets when it differs from the plain joint-target run (interface, penalty, buffer)."""
+    label = f"{cfg['algo'].upper()} trained {'with' if cfg['filter'] == 'eso-cbf' else 'without'} filter"
+    parts = []
+    interface = cfg.get("interface", "joint" if cfg.get("pd") else "torque")
+    if interface != "joint":
+        parts.append({"ee": "EE target", "torque": "torque"}.get(interface, str(interface)))
+    if float(cfg.get("intervention_penalty", 0.0) or 0.0) > 0:
+        parts.append(f"intervention penalty {float(cfg['intervention_penalty']):g}")
+    if cfg.get("store_applied"):
+        parts.append("applied actions in buffer")
+    if cfg["algo"] == "ppo-lag":
+        parts.append(f"cost limit {float(cfg.get('cost_limit', 0.0)):g}")
+    return label + (f" [{', '.join(parts)}]" if parts else "")
 
 
 def _mean_ci(values: Sequence[float]) -> tuple[float, float]:
@@ -196,7 +239,7 @@ def _check_filter_override(path: Path, run_dirs: list[Path]) -> None:
         seen.add(key)
         try:
             make_env(cfg["env"], filter="eso-cbf", filter_config=fc, env_kwargs=cfg.get("env_kwargs"),
-                     repeat=cfg.get("repeat", 1), pd=cfg.get("pd")).close()
+                     repeat=cfg.get("repeat", 1), pd=cfg.get("pd"), osc=cfg.get("osc")).close()
         except (TypeError, ValueError) as exc:
             raise UsageError("--filter-config", f"{path} does not fit {cfg['env']}: {one_line(exc)}") from None
 
@@ -220,18 +263,22 @@ def _compare(args: argparse.Namespace, run_dirs: list[Path], out: Path) -> dict[
         envs_seen.append(cfg["env"])
         runs_meta.append({"run": str(rd), "env": cfg["env"], "algo": cfg["algo"], "filter": cfg["filter"],
                           "seed": cfg["seed"], "timesteps": steps})
+        train_stats = training_statistics(rd / "episodes.csv")
+        runs_meta[-1].update(train_stats)
         for deploy in FILTERS:
-            env = _env_factory(cfg, deploy, monitor=False)()
+            env = _env_factory(cfg, deploy, monitor=False, training=False)()
             eps = evaluate_policy_episodes(env, policy, seeds, args.max_steps)
             env.close()
-            label = f"{cfg['algo'].upper()} trained {'with' if cfg['filter'] == 'eso-cbf' else 'without'} filter"
+            label = run_label(cfg)
             for e in eps:
                 e.update(run=str(rd), controller=label, env=cfg["env"], trained_filter=cfg["filter"],
                          deployed_filter=deploy, train_seed=cfg["seed"])
             episodes += eps
             key = (cfg["env"], label, deploy)
             vals = _metric_values(eps)
-            groups.setdefault(key, []).append({m: float(np.mean([v[m] for v in vals])) for m, _, _ in METRICS})
+            unit = {m: float(np.mean([v[m] for v in vals])) for m, _, _ in METRICS}
+            unit.update(train_stats)
+            groups.setdefault(key, []).append(unit)
             print(f"  {rd}: deployed {'filtered' if deploy == 'eso-cbf' else 'unfiltered'}: "
                   f"violations {np.mean([e['violation'] for e in eps]):.2f}, "
                   f"success {np.mean([e['success'] for e in eps]):.2f}", file=sys.stderr)
@@ -246,10 +293,14 @@ def _compare(args: argparse.Namespace, run_dirs: list[Path], out: Path) -> dict[
     for (env_id, label, deploy), units in groups.items():
         row = {"env": env_id.split("/")[-1], "controller": label,
                "deployed": "ESO-CBF filter" if deploy == "eso-cbf" else "unfiltered", "n": len(units)}
-        for m, _, _ in METRICS:
-            mean, half = _mean_ci([u[m] for u in units])
+        for m, _, _ in METRICS + TRAIN_METRICS:
+            mean, half = _mean_ci([u.get(m, math.nan) for u in units])
             row[m] = mean
             row[f"{m}_ci95"] = half
+        # The safe-RL names of the same numbers (columns added after the original ones).
+        row["J_r"], row["J_r_ci95"] = row["return"], row["return_ci95"]
+        row["J_c"], row["J_c_ci95"] = row["cost"], row["cost_ci95"]
+        row["success_rate"], row["success_rate_ci95"] = row["success"], row["success_ci95"]
         rows.append(row)
 
     if len(fc_seen) > 1:
@@ -300,13 +351,14 @@ def _pid_baseline(args: argparse.Namespace, envs: list[str], seeds: list[int],
 
 def _markdown_table(rows: list[dict[str, Any]], k: int, seeds: list[int], note: str,
                     k_pid: int | None = None) -> str:
-    head = "| env | controller | deployed | n | " + " | ".join(t for _, t, _ in METRICS) + " |"
-    sep = "|" + "---|" * (4 + len(METRICS))
+    cols = METRICS + TRAIN_METRICS[:2]
+    head = "| env | controller | deployed | n | " + " | ".join(t for _, t, _ in cols) + " |"
+    sep = "|" + "---|" * (4 + len(cols))
     lines = [head, sep]
     for r in rows:
         cells = [r["env"], r["controller"], r["deployed"], str(r["n"])]
-        for m, _, _ in METRICS:
-            digits = 0 if m in ("cost", "interventions") and abs(r[m]) >= 100 else 2
+        for m, _, _ in cols:
+            digits = 0 if m in ("cost", "interventions") and abs(r[m]) >= 100 else (4 if m == "train_cost_rate" else 2)
             cells.append(_fmt(r[m], r[f"{m}_ci95"], digits))
         lines.append("| " + " | ".join(cells) + " |")
     text = "\n".join(lines)

@@ -18,6 +18,12 @@ from esocbf_gym.experiments.training.envs import _make_vec_env, _wrap_normalize,
 from esocbf_gym.io import atomic_write_json, atomic_write_text
 
 
+def _save_vecnormalize(vn: Any, path: Path) -> None:
+    """VecNormalize's statistics only (its `venv` is detached while pickling, as SB3's own save
+    does), atomically."""
+    _atomic_save(vn.save, path)
+
+
 def _check_device(device: str) -> None:
     import torch
 
@@ -33,6 +39,14 @@ def _build_model(cfg: dict[str, Any], args: argparse.Namespace, run_dir: Path, m
     written. The algorithm's constructor rejecting the settings is a UsageError naming --algo-kwarg."""
     algo_cls = _algo_class(cfg["algo"])
     venv = _make_vec_env(cfg, cfg["filter"], first=first_env)
+    if cfg["algo"] == "ppo-lag":
+        from esocbf_gym.experiments.training.lagrangian import VecCostPenalty
+
+        lam = float(cfg["lagrange_init"])
+        state = run_dir / "lagrange.json"
+        if meta is not None and state.is_file():
+            lam = float(json.loads(state.read_text(encoding="utf-8"))["multiplier"])
+        venv = VecCostPenalty(venv, lam)
     ck = run_dir / "checkpoints"
     try:
         if meta is not None:
@@ -58,6 +72,8 @@ def _build_model(cfg: dict[str, Any], args: argparse.Namespace, run_dir: Path, m
                     raise
                 raise UsageError("--algo-kwarg", f"{cfg['algo'].upper()} rejects the settings "
                                  f"{dict(args.algo_kwarg)}: {one_line(exc)}") from None
+            if cfg.get("store_applied"):
+                model.store_applied = True  # an instance attribute: saved with the model
     except BaseException:
         venv.close()
         raise
@@ -136,15 +152,24 @@ def _learn(args: argparse.Namespace, cfg: dict[str, Any], run_dir: Path, cfg_pat
     else:
         wall0, ep0 = 0.0, 0
 
+    from esocbf_gym.experiments.training.lagrangian import find_cost_penalty, lagrange_callback
+
+    penalty = find_cost_penalty(venv)
+    CSVcb, Ckptcb, Tqdmcb = _callbacks_module()
+    csv_cb = CSVcb(csv_path, wall0, ep0, multiplier=(lambda: penalty.multiplier) if penalty is not None else None)
+
     def save(m: Any, wall: float, episodes: int) -> dict[str, Any]:
+        if penalty is not None:  # before the checkpoint marker: a complete checkpoint has its λ
+            atomic_write_json(run_dir / "lagrange.json", {"multiplier": penalty.multiplier,
+                                                          "num_timesteps": int(m.num_timesteps)})
         out = _save_checkpoint(run_dir, m, wall, episodes)
         guard.keep()  # a complete checkpoint can be resumed: never removed on a later failure
         return out
 
-    CSVcb, Ckptcb, Tqdmcb = _callbacks_module()
-    csv_cb = CSVcb(csv_path, wall0, ep0)
     ckpt_cb = Ckptcb(run_dir, cfg["checkpoint_every"], csv_cb, save, stop_at=args.stop_at_timesteps)
     callbacks = [csv_cb, ckpt_cb]
+    if penalty is not None:
+        callbacks.insert(0, lagrange_callback(penalty, cfg["cost_limit"], cfg["lagrange_lr"]))
     if not args.no_progress:
         callbacks.append(Tqdmcb(target, done_steps))
     remaining = target - done_steps
@@ -162,7 +187,7 @@ def _learn(args: argparse.Namespace, cfg: dict[str, Any], run_dir: Path, cfg_pat
     from stable_baselines3.common.vec_env import VecNormalize
 
     if isinstance(model.get_env(), VecNormalize):
-        _atomic_save(model.get_env().save, run_dir / "vecnormalize.pkl")
+        _save_vecnormalize(model.get_env(), run_dir / "vecnormalize.pkl")
     summary = {
         "num_timesteps": steps_now, "sim_steps_per_agent_step": cfg["repeat"],
         "wall_time_s": final_meta["wall_time_s"], "episodes": csv_cb.episodes,
