@@ -12,9 +12,18 @@ from gymnasium import spaces
 from .base import PandaBaseEnv, _finite_float, parse_obstacles
 from .spec import PANDA_Q0
 
-__all__ = ["PandaReachEnv"]
+__all__ = ["PandaReachEnv", "segment_point_distance"]
 
 _SHOULDER = np.array([0.0, 0.0, 0.333])  # joint-2 axis height of the Panda, m
+
+
+def segment_point_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+    """Distance (m) from point c to the segment a→b (all (3,), m): the closest point is
+    a + t (b − a) with t = clip((c − a)·(b − a) / ‖b − a‖², 0, 1)."""
+    ab = np.asarray(b, dtype=np.float64) - a
+    den = float(ab.dot(ab))
+    t = 0.0 if den == 0.0 else min(1.0, max(0.0, float((np.asarray(c) - a).dot(ab)) / den))
+    return float(np.linalg.norm(a + t * ab - c))
 
 
 class PandaReachEnv(PandaBaseEnv):
@@ -71,6 +80,7 @@ class PandaReachEnv(PandaBaseEnv):
     | `is_success` | bool | ``||p(q) - goal|| < success_threshold`` at this step (SB3 reads it at episode end) |
     | `distance` | float | ``||p(q) - goal||``, m |
     | `goal` | (3,) | goal position, m |
+    | `path_blocked` | bool | the straight segment from the start end-effector position to the goal passes through an obstacle sphere (set at reset; with the random obstacles always True, since the centre is at most half a radius off the segment) |
 
     ## Arguments
     All of `PandaBaseEnv` plus
@@ -142,6 +152,7 @@ class PandaReachEnv(PandaBaseEnv):
         self._fixed_obstacles = (self._obst_c.copy(), self._obst_r.copy()) if self._obstacles_explicit else None
         self.goal = self._fixed_goal.copy() if self._fixed_goal is not None else np.zeros(3)
         self._dist = 0.0
+        self.path_blocked = False
         k = self._n_obst
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(17 + 4 * k + 1,), dtype=np.float64)
         self._obs = np.zeros(self.observation_space.shape)
@@ -230,6 +241,7 @@ class PandaReachEnv(PandaBaseEnv):
             r = self._obst_r.copy()
             c = np.array([self._sample_obstacle(p0, g, float(ri)) for ri in r])
         self._set_obstacles(c.copy(), r.copy())
+        self.path_blocked = bool(any(segment_point_distance(p0, g, ci) < ri for ci, ri in zip(c, r)))
         o = self._obs
         lay = self._obs_layout()
         o[lay["goal"]] = g
@@ -257,6 +269,7 @@ class PandaReachEnv(PandaBaseEnv):
         info["distance"] = self._dist
         info["is_success"] = self._dist < self.success_threshold
         info["goal"] = self.goal.copy()
+        info["path_blocked"] = self.path_blocked
 
     def _scene_markers(self) -> list[tuple[np.ndarray, float, tuple[float, float, float, float]]]:
         markers = super()._scene_markers()

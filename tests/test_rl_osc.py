@@ -128,3 +128,24 @@ def test_osc_rejects_bad_arguments():
         EndEffectorTargetOSC(base, null_bandwidth=(1.0, 2.0))
     with pytest.raises(gym.error.ResetNeeded):
         EndEffectorTargetOSC(base).step(np.zeros(3))
+
+
+def test_velocity_mode_moves_the_setpoint_at_the_commanded_velocity_and_stops_at_zero():
+    env = EndEffectorTargetOSC(gym.make("esocbf_gym/PandaReach-v0"), mode="velocity", max_speed=0.15, max_accel=0.5)
+    assert np.allclose(env.action_space.high, 0.15)
+    env.reset(seed=2)
+    sp0 = env.target_of(np.zeros(3))
+    v = np.array([0.1, 0.0, -0.05])
+    for _ in range(1000):  # 1 s: 0.22 s to reach the speed at 0.5 m/s², then constant
+        _, _, term, _, info = env.step(v)
+        assert not term
+    t_acc = np.linalg.norm(v) / 0.5
+    expected = sp0 + v * (1.0 - t_acc / 2)  # ramp then constant speed
+    np.testing.assert_allclose(info["osc"]["setpoint"], expected, atol=2e-3)
+    for _ in range(1500):  # zero command: the setpoint stops, the arm settles on it
+        _, _, term, _, info = env.step(np.zeros(3))
+        assert not term
+    sp_end = info["osc"]["setpoint"]
+    _, _, _, _, info = env.step(np.zeros(3))
+    np.testing.assert_allclose(info["osc"]["setpoint"], sp_end, atol=1e-12)
+    assert np.linalg.norm(info["ee_pos_true"] - sp_end) < 0.02

@@ -503,12 +503,15 @@ def operational_space_acceleration(Minv: np.ndarray, J: np.ndarray, xdd_cmd: np.
 class EndEffectorTargetOSC(gym.Wrapper):
     """End-effector target action → operational-space torque, evaluated at the inner (1 kHz) rate.
 
-    The action is an offset (m, (3,), each axis in ±`offset_range`) from the episode's initial
-    end-effector position p(q(0)); the target is that point. Inside, every simulator step:
+    `mode="offset"`: the action is an offset (m, (3,), each axis in ±`offset_range`) from the
+    episode's initial end-effector position p(q(0)); the target is that point. `mode="velocity"`:
+    the action is the setpoint's velocity (m/s, each axis in ±`max_speed`), a closed-loop
+    interface (the setpoint stops where the policy outputs 0). Inside, every simulator step:
 
-    1. a setpoint generator moves (x_sp, ẋ_sp, ẍ_sp) towards the target as a critically damped
-       second-order filter of bandwidth `target_bandwidth` (rad/s), with ‖ẍ_sp‖ ≤ `max_accel`
-       (m/s²) and ‖ẋ_sp‖ ≤ `max_speed` (m/s);
+    1. offset mode: a setpoint generator moves (x_sp, ẋ_sp, ẍ_sp) towards the target as a
+       critically damped second-order filter of bandwidth `target_bandwidth` (rad/s); velocity
+       mode: ẋ_sp moves towards the commanded velocity; both with ‖ẍ_sp‖ ≤ `max_accel` (m/s²)
+       and ‖ẋ_sp‖ ≤ `max_speed` (m/s);
     2. the setpoint is kept within `leash` (m) of the measured end-effector position (anti-windup:
        while the filter below holds the arm back, the setpoint does not run away, so the torque
        stays bounded when the filter lets go);
@@ -537,6 +540,7 @@ class EndEffectorTargetOSC(gym.Wrapper):
         self,
         env: gym.Env,
         *,
+        mode: str = "offset",
         offset_range: float | Sequence[float] = 0.35,
         bandwidth: float = 25.0,
         null_bandwidth: float | Sequence[float] = (10.0, 10.0, 10.0, 10.0, 20.0, 20.0, 30.0),
@@ -570,11 +574,16 @@ class EndEffectorTargetOSC(gym.Wrapper):
                           ("max_joint_accel", 1.0 if max_joint_accel is None else max_joint_accel)):
             if val <= 0:
                 raise ValueError(f"{name} must be > 0, got {val!r}")
+        if mode not in ("offset", "velocity"):
+            raise ValueError(f"mode must be 'offset' or 'velocity', got {mode!r}")
+        self.mode = mode
         r = np.asarray(offset_range, dtype=np.float64).reshape(-1)
         if r.size == 1:
             r = np.full(3, float(r[0]))
         if r.shape != (3,) or not np.all(np.isfinite(r)) or np.any(r <= 0):
             raise ValueError(f"offset_range must be a scalar or 3 finite values > 0 (m), got {offset_range!r}")
+        if mode == "velocity":
+            r = np.full(3, float(max_speed))
         self.action_space = gym.spaces.Box(-r, r, dtype=np.float64)
         self.dt = float(spec.dt)
         self._alpha = self.dt / (float(velocity_tau) + self.dt)
@@ -621,28 +630,39 @@ class EndEffectorTargetOSC(gym.Wrapper):
         return self._p0.copy()
 
     def target_of(self, action: Any) -> np.ndarray:
-        """The end-effector target (m, (3,)) an action stands for in the current episode."""
+        """The end-effector target (m, (3,)) an action stands for in the current episode (offset
+        mode; in velocity mode the setpoint itself, which the action moves)."""
+        if self.mode == "velocity":
+            return self._sp.copy()
         a = np.asarray(action, dtype=np.float64).reshape(3)
         return self._p0 + np.clip(a, self.action_space.low, self.action_space.high)
 
     def step(self, action: Any):
         if self._q is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        target = self.target_of(action)
+        a = np.clip(np.asarray(action, dtype=np.float64).reshape(3), self.action_space.low, self.action_space.high)
         q, qd = self._q, self._qd
         terms = self._model.compute(q, qd)
         x = terms.p
-        # Setpoint generator (semi-implicit Euler), acceleration and speed bounded in norm.
-        w = self.target_bandwidth
-        sp_a = w * w * (target - self._sp) - 2.0 * w * self._sp_v
-        na = float(np.linalg.norm(sp_a))
-        if na > self.max_accel:
-            sp_a *= self.max_accel / na
+        if self.mode == "velocity":
+            # ẋ_sp moves towards the commanded velocity with ‖ẍ_sp‖ ≤ max_accel.
+            dv = a - self._sp_v
+            ndv = float(np.linalg.norm(dv))
+            lim = self.max_accel * self.dt
+            sp_a = dv / self.dt if ndv <= lim else dv * (self.max_accel / ndv)
+        else:
+            # Setpoint generator (semi-implicit Euler) towards the target.
+            w = self.target_bandwidth
+            sp_a = w * w * (self._p0 + a - self._sp) - 2.0 * w * self._sp_v
+            na = float(np.linalg.norm(sp_a))
+            if na > self.max_accel:
+                sp_a *= self.max_accel / na
         self._sp_v = self._sp_v + self.dt * sp_a
         nv = float(np.linalg.norm(self._sp_v))
         if nv > self.max_speed:
             self._sp_v *= self.max_speed / nv
         self._sp = self._sp + self.dt * self._sp_v
+        target = self._sp.copy() if self.mode == "velocity" else self._p0 + a
         lag = self._sp - x
         nl = float(np.linalg.norm(lag))
         if nl > self.leash:
@@ -655,18 +675,19 @@ class EndEffectorTargetOSC(gym.Wrapper):
             np.clip(qdd, -self.joint_accel_limit, self.joint_accel_limit, out=qdd)
         u = terms.M @ qdd + terms.G
         u_clipped = np.clip(u, self.torque_low, self.torque_high)
-        a_clipped = target - self._p0
         obs, reward, terminated, truncated, info = self.env.step(u_clipped)
         info = dict(info)
         sf = info.get("safety_filter")
         if sf is not None and sf.get("intervened", False):
             # What the safe torque stands for in this action space (first order): the task-space
-            # acceleration it changes, J M⁻¹ (u_safe − u_nom), as a setpoint shift through K_p.
+            # acceleration it changes, J M⁻¹ (u_safe − u_nom), as a setpoint shift through K_p
+            # (offset mode) or a setpoint-velocity shift through K_d (velocity mode).
             du = np.asarray(sf["u_safe"], dtype=np.float64) - u_clipped
-            applied = a_clipped + (terms.J @ (terms.Minv @ du)) / self.kp
+            gain = self.kd if self.mode == "velocity" else self.kp
+            applied = a + (terms.J @ (terms.Minv @ du)) / gain
             info["applied_action"] = np.clip(applied, self.action_space.low, self.action_space.high)
         else:
-            info["applied_action"] = a_clipped
+            info["applied_action"] = a
         q_new = self._measured_q(obs)
         self._qd = self._qd + self._alpha * ((q_new - q) / self.dt - self._qd)
         self._q = q_new

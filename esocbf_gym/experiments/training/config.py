@@ -60,7 +60,9 @@ _TRAIN_DEFAULTS: dict[str, Any] = {
 #: arguments). The setpoint's speed and acceleration are low on purpose: with the certified filter
 #: below, a faster arm (0.25 m/s, 1 m/s²) could not always be stopped once the filter's
 #: acceleration rows left it little room (one of 8 scripted episodes ran away, docs/learning.md).
-OSC_DEFAULTS: dict[str, Any] = {"offset_range": 0.35, "max_speed": 0.15, "max_accel": 0.5}
+#: Velocity mode (the policy commands the setpoint's velocity, a closed loop) learnt where the
+#: offset mode (an absolute target) had not after 125 filtered PPO episodes (docs/learning.md).
+OSC_DEFAULTS: dict[str, Any] = {"mode": "velocity", "max_speed": 0.15, "max_accel": 0.5}
 INTERFACES = ("joint", "ee", "torque")
 _NORMALIZE_DEFAULT = {"ppo": "obs+reward", "ppo-lag": "obs+reward", "sac": "obs"}
 
@@ -157,6 +159,23 @@ def resolve_train_config(args: argparse.Namespace, previous: Mapping[str, Any] |
     cfg["out"] = str(args.out)
     cfg["cli_args"] = _cli_args(args)
     return cfg
+
+
+def run_label(cfg: Mapping[str, Any]) -> str:
+    """The `controller` column of a run: "<ALGO> trained with|without filter", then the variant
+    in brackets when it differs from the plain joint-target run (interface, penalty, buffer)."""
+    label = f"{cfg['algo'].upper()} trained {'with' if cfg['filter'] == 'eso-cbf' else 'without'} filter"
+    parts = []
+    interface = cfg.get("interface", "joint" if cfg.get("pd") else "torque")
+    if interface != "joint":
+        parts.append({"ee": "EE target", "torque": "torque"}.get(interface, str(interface)))
+    if float(cfg.get("intervention_penalty", 0.0) or 0.0) > 0:
+        parts.append(f"intervention penalty {float(cfg['intervention_penalty']):g}")
+    if cfg.get("store_applied"):
+        parts.append("applied actions in buffer")
+    if cfg["algo"] == "ppo-lag":
+        parts.append(f"cost limit {float(cfg.get('cost_limit', 0.0)):g}")
+    return label + (f" [{', '.join(parts)}]" if parts else "")
 
 
 def _cli_args(args: argparse.Namespace) -> dict[str, Any]:

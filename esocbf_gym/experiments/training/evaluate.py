@@ -17,7 +17,7 @@ import numpy as np
 from esocbf_gym.agents.protocol import PolicyPredictor  # SB3 `predict`: PID and SB3 policies alike
 from esocbf_gym.experiments.cli_args import OutputGuard, UsageError, check_env_id, load_filter_config, one_line
 from esocbf_gym.experiments.training.checkpoints import _checkpoint_markers
-from esocbf_gym.experiments.training.config import FILTERS, _algo_class, _env_id
+from esocbf_gym.experiments.training.config import FILTERS, _algo_class, _env_id, run_label
 from esocbf_gym.experiments.training.envs import _env_factory, make_env
 from esocbf_gym.experiments.training.plots import plot_learning_curves
 from esocbf_gym.io import atomic_write_json, atomic_write_text
@@ -145,23 +145,6 @@ def training_statistics(csv_path: Path) -> dict[str, float]:
     viol = sum(int(float(r["violation"])) for r in rows)
     return {"train_cost_rate": cost / sim if sim > 0 else math.nan, "train_violation_share": viol / len(rows),
             "train_violating_episodes": float(viol)}
-
-
-def run_label(cfg: Mapping[str, Any]) -> str:
-    """The `controller` column of a run: "<ALGO> trained with|without filter", then the variant
-    in brackets when it differs from the plain joint-target run (interface, penalty, buffer)."""
-    label = f"{cfg['algo'].upper()} trained {'with' if cfg['filter'] == 'eso-cbf' else 'without'} filter"
-    parts = []
-    interface = cfg.get("interface", "joint" if cfg.get("pd") else "torque")
-    if interface != "joint":
-        parts.append({"ee": "EE target", "torque": "torque"}.get(interface, str(interface)))
-    if float(cfg.get("intervention_penalty", 0.0) or 0.0) > 0:
-        parts.append(f"intervention penalty {float(cfg['intervention_penalty']):g}")
-    if cfg.get("store_applied"):
-        parts.append("applied actions in buffer")
-    if cfg["algo"] == "ppo-lag":
-        parts.append(f"cost limit {float(cfg.get('cost_limit', 0.0)):g}")
-    return label + (f" [{', '.join(parts)}]" if parts else "")
 
 
 def _mean_ci(values: Sequence[float]) -> tuple[float, float]:

@@ -33,7 +33,9 @@ def plot_learning_curves(run_dirs: Sequence[Path], out: Path) -> list[Path]:
         data = _read_episodes(Path(rd) / "episodes.csv") if (Path(rd) / "episodes.csv").exists() else {}
         if not data:
             continue
-        label = f"{cfg['env'].split('/')[-1]} {cfg['algo'].upper()}, trained {'with' if cfg['filter'] == 'eso-cbf' else 'without'} filter"
+        from esocbf_gym.experiments.training.config import run_label
+
+        label = f"{cfg['env'].split('/')[-1]} {run_label(cfg)}"
         series.setdefault(label, []).append(data)
     written = []
     for what, ylabel, fname in (("return", "episode return (moving mean of 20)", "learning_return.png"),
