@@ -1,0 +1,133 @@
+algo: ppo-lag
+filter: none
+env: esocbf_gym/PandaReach-v0
+timesteps: 7500
+seed: 0
+repeat: 100
+joint_pd: false
+n_envs: 1
+vec_env: dummy
+normalize: obs+reward
+checkpoint_every: 1000
+interface: ee
+intervention_penalty: 0.0
+cost_limit: 10.0
+lagrange_lr: 0.005
+lagrange_init: 0.0
+store_applied: false
+pd: null
+osc:
+  mode: velocity
+  max_speed: 0.15
+  max_accel: 0.5
+env_kwargs: {}
+algo_kwargs:
+  n_steps: 250
+  batch_size: 50
+  n_epochs: 10
+  learning_rate: 0.001
+  gamma: 0.95
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs:
+    net_arch:
+    - 64
+    - 64
+    log_std_init: -1.0
+filter_config_file: null
+filter_config:
+  omega: null
+  beta:
+  - 3.0
+  - 3.0
+  - 1.0
+  delta: 203.0
+  delta_d: null
+  k1: 60.0
+  k2: 60.0
+  delay: null
+  margin: certified
+  discretization: foh
+  z3_init: zero
+  solver: piqp
+  fast_path: true
+  slack_weight: 1000000.0
+  brake_gain: 20.0
+  hold_gain: 100.0
+  start: enforce
+  max_hold_time: 5.0
+  on_invalid_action: raise
+  observe_estimates: false
+  mass_matrix_at: measured
+  mu1: null
+  mu2: null
+  accel_limit_scale: 0.8
+  velocity_limit_scale: 0.9
+  velocity_limit_gain: 10.0
+  margin_rate: null
+  report_timing: true
+  allow_unstable_predictor: false
+  disturbance_bound: null
+  disturbance_rate: null
+  initial_velocity:
+  - 0.0
+  initial_acceleration:
+  - 0.0
+  noise_bound: null
+  on_assumption_violation: inflate
+  envelope_samples: 192
+  envelope_safety_factor: 0.25
+device: cpu
+torch_threads: 1
+out: /work/runs-learn/sac/ppolag_none_s0
+cli_args:
+  algo: ppo-lag
+  algo_kwarg:
+  - - learning_rate
+    - 0.001
+  - - n_steps
+    - 250
+  - - batch_size
+    - 50
+  - - gamma
+    - 0.95
+  - - policy_kwargs
+    - net_arch:
+      - 64
+      - 64
+      log_std_init: -1.0
+  checkpoint_every: 1000
+  cost_limit: 10.0
+  debug: false
+  device: cpu
+  env: PandaReach-v0
+  env_kwarg: null
+  filter: none
+  filter_config: null
+  interface: ee
+  intervention_penalty: null
+  joint_pd: null
+  lagrange_init: null
+  lagrange_lr: 0.005
+  n_envs: null
+  no_progress: true
+  normalize: null
+  out: /work/runs-learn/sac/ppolag_none_s0
+  pd_offset_range: null
+  repeat: 100
+  resume: false
+  seed: 0
+  stop_at_timesteps: null
+  store_applied: null
+  throughput: false
+  timesteps: 7500
+  torch_threads: 1
+  vec_env: null
+versions:
+  esocbf_gym: 0.1.0
+  gymnasium: 1.4.0
+  python: 3.11.7
+  git_commit: cfbf5839ed0a638bf7f75f937e93b8d53ab92081-dirty
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
