@@ -2,8 +2,11 @@
 
 Environment stack (agent → simulator; see `esocbf_gym.experiments.rl_wrappers`)::
 
-    Monitor → SafetyEpisodeStats → RescaleAction(−1, 1) → ActionRepeat(repeat)
-            → [JointTargetPD] → [ESOCBFSafetyFilter] → env (1 kHz, torques in N·m)
+    Monitor → SafetyEpisodeStats → AppliedAction → RescaleAction(−1, 1) → ActionRepeat(repeat)
+            → [JointTargetPD | EndEffectorTargetOSC] → [InterventionPenalty] → [ESOCBFSafetyFilter]
+            → env (1 kHz, torques in N·m)
+
+(`--interface joint|ee|torque` picks the action layer; docs/learning.md.)
 
 The policy acts at 1/(repeat·dt) (50 Hz for repeat 20 at dt = 1 ms); the PD (when used) and the
 filter run on every 1 ms substep, so the filter always sees torques. For PandaReach the PD layer is
@@ -34,7 +37,8 @@ Modules
 | `trainer` | `train`: one run, new or resumed |
 | `evaluate` | `compare`: every run deployed unfiltered and filtered, the table with intervals |
 | `plots` | learning curves |
-| `throughput` | `measure_throughput`: steps/s with and without the filter |
+| `throughput` | `measure_throughput`: steps/s with and without the filter, at n_envs 1 and N |
+| `lagrangian` | PPO-Lagrangian (`VecCostPenalty`, `lagrange_update`, its callback) and SAC storing the applied action |
 | `command` | `add_arguments` and `run` of ``esocbf-gym train`` and ``esocbf-gym compare`` |
 """
 
