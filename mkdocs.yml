@@ -60,6 +60,8 @@ plugins:
           paths: ["."]
           options:
             docstring_style: numpy
+            # the docstrings write "name : what it is (unit)"; a list reads better than a table of types
+            docstring_section_style: list
             show_source: false
             show_root_heading: true
             show_root_full_path: false
