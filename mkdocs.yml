@@ -20,6 +20,7 @@ theme:
 
 # Fragments kept beside the results for the record; the pages below present their content.
 exclude_docs: |
+  hooks/
   results/**/README_section.md
   results/**/runs/
   results/learning/runs_rerun/
@@ -33,6 +34,9 @@ validation:
     anchors: warn
     absolute_links: info
     unrecognized_links: info
+
+hooks:
+  - docs/hooks/doctest_blocks.py   # doctests in docstrings as code blocks
 
 markdown_extensions:
   - admonition

@@ -182,7 +182,10 @@ def test_mkdocs_build_strict(tmp_path: Path) -> None:
         assert f'id="{anchor}"' in api, f"the API page lacks {anchor}"
     models = (site / "api" / "models" / "index.html").read_text(encoding="utf-8")
     assert 'id="esocbf_gym.models.robot_model.PinocchioRobotModel"' in models
-    assert 'id="agents.pid.PIDController"' in (site / "api" / "agents" / "index.html").read_text(encoding="utf-8")
+    agents = (site / "api" / "agents" / "index.html").read_text(encoding="utf-8")
+    assert 'id="agents.pid.PIDController"' in agents
+    # the docstring's doctest is a code block (docs/hooks/doctest_blocks.py), not nested quotes
+    assert '<span class="gp">&gt;&gt;&gt; </span>' in agents and "<blockquote>" not in agents
     assert (site / "img" / "episode_strip.png").is_file()
     changelog = (site / "changelog" / "index.html").read_text(encoding="utf-8")
     version = pyproject()["project"]["version"]
