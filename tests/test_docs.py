@@ -103,6 +103,18 @@ def test_readme_test_command_is_the_ci_command() -> None:
     assert command in first, "the test command is one of the README's two first commands"
 
 
+PROCESS_WORDS = re.compile(r"\bissues?\s*#?\d+|\bsessions?\b|\bthis round\b|\bcommit [0-9a-f]{7,}", re.I)
+
+
+def test_the_docs_speak_of_the_product_only() -> None:
+    """No issue numbers, work sessions or commit-by-commit history in the README, the changelog
+    or the site's pages (history belongs in CHANGELOG.md, by version)."""
+    hits = [f"{p.relative_to(ROOT)}:{i}: {line.strip()[:80]}"
+            for p in [ROOT / "CHANGELOG.md", *doc_pages()]
+            for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1) if PROCESS_WORDS.search(line)]
+    assert not hits, "\n".join(hits)
+
+
 def test_version_is_stated_once() -> None:
     """pyproject's version is the package's __version__ and the changelog's newest entry."""
     version = pyproject()["project"]["version"]
