@@ -470,9 +470,16 @@ class CertifiedStep:
                                                 ACCEL_ROOM * s.qdd_robot, q_r, e.position, s.q_lo, s.q_hi, s.k_v)
         if np.any(a_cert > a_env * (1.0 + 1e-12)):
             self.accel_uncertified += 1
-        rows = certified_rows(rterms.p, rterms.J, rterms.JMinv, rterms.Jdot_v, v_r, d_r, e.position, e.velocity,
-                              e.disturbance, centers=core.centers, radii=core.radii, k1=s.k1, k2=s.k2, geom=s.geom,
-                              a_bar=np.minimum(a_cert, a_env), jerk=jerk, n_M=n_M, dt=s.dt)
+        pairs = core.pair_barrier
+        if pairs is None:
+            rows = certified_rows(rterms.p, rterms.J, rterms.JMinv, rterms.Jdot_v, v_r, d_r, e.position, e.velocity,
+                                  e.disturbance, centers=core.centers, radii=core.radii, k1=s.k1, k2=s.k2,
+                                  geom=s.geom, a_bar=np.minimum(a_cert, a_env), jerk=jerk, n_M=n_M, dt=s.dt)
+        else:  # every (sphere, obstacle) pair, each sphere with its own chain bounds, at the row time
+            t_row = core._time_origin + k * s.dt + s.delay
+            rows, w_pairs, _ = pairs.certified_rows(q_r, v_r, Mr, t_row, d_r=d_r, e_q=e.position, e_v=e.velocity,
+                                                 e_d=e.disturbance, a_bar=np.minimum(a_cert, a_env), jerk=jerk,
+                                                 n_M=n_M, dt=s.dt)
         K = rows.A.shape[0]
         A, b = core._A, core._b
         n = s.n
@@ -482,6 +489,8 @@ class CertifiedStep:
         np.negative(Mr, out=A[K + n:])
         b[K:K + n] = lo
         np.negative(hi, out=b[K + n:])
+        if pairs is not None:  # drop the pair rows the acceleration rows imply (lo ≤ M(q_r)⁻¹u ≤ hi)
+            pairs.drop_implied(A, b, w_pairs, lo, hi, np.array([1.0, 1.0 + s.dt * (s.k1 + s.k2)]))
         brake = core._brake(rterms, z1, z2)
         t0 = time.perf_counter()
         if u_nom is None:

@@ -263,16 +263,22 @@ class SafetyFilterCore:
         kernels: bool | None = None,
         joint_limits: tuple[Sequence[float], Sequence[float]] | None = None,
         delay_prefill: Sequence[float] | np.ndarray | None = None,
+        collision_spheres: Any = None,
+        time_origin: float = 0.0,
         **overrides: Any,
     ) -> None:
         self._st = _StepState()
+        # whole-arm rows (safety.pair_rows): the spheres protected instead of the end-effector point,
+        # and the time of step 0 for moving obstacles
+        self._spheres, self._time_origin = collision_spheres, float(time_origin)
         cfg = resolve_config(config, overrides)
         if cfg.delay is None:
             cfg = cfg.replace(delay=0.0)
         self.config = cfg
         # what pickling and copying rebuild the filter from (__reduce__); obstacles at that time
         self._init_kwargs = dict(torque_limits=torque_limits, dt=dt, config=cfg, accel_limits=accel_limits,
-                                 velocity_limits=velocity_limits, horizon_s=horizon_s, kernels=kernels)
+                                 velocity_limits=velocity_limits, horizon_s=horizon_s, kernels=kernels,
+                                 collision_spheres=collision_spheres, time_origin=time_origin)
         if not isinstance(robot_model, RobotModel):
             raise ValueError("robot_model must implement esocbf_gym.models.robot_model.RobotModel")
         self.model = robot_model
@@ -339,7 +345,7 @@ class SafetyFilterCore:
             if need is None:
                 raise ValueError("margin='sound' needs the joint acceleration limits (accel_limits, rad/s²) for the sampling term")
         self._accel_rows = accel_limits is not None and cfg.accel_limit_scale > 0
-        K = len(self.radii)
+        K = self._n_barrier
         n_rows = K + (2 * n if self._accel_rows else 0)
         if self._certified:
             n_rows = 2 * K + 2 * n  # two rows per obstacle (row time, end of period) + the joint-limit box
@@ -371,6 +377,12 @@ class SafetyFilterCore:
         # Compiled per-step path (esocbf_gym.filter.compiled): None = when available, True = required.
         self._fast = None
         self.kernels_unavailable: str | None = "disabled (kernels=False)"
+        if self.pair_barrier is not None and kernels is not False:
+            # the compiled steps protect the end-effector point against static spheres only
+            self.kernels_unavailable = "the whole-arm pair rows (safety.pair_rows) run on the Python path"
+            if kernels:
+                raise ValueError(f"kernels=True but the compiled path is unavailable: {self.kernels_unavailable}")
+            kernels = False
         if self._certified:
             self._cert = CertifiedStep(self, self._cert_setup, cfg.on_assumption_violation)
             if kernels is None or kernels:
@@ -400,13 +412,32 @@ class SafetyFilterCore:
 
     # ------------------------------------------------------------------ configuration
     def set_obstacles(self, obstacles: Any) -> None:
-        """Replace the obstacles (the count must stay the same; takes effect at the next reset)."""
+        """Replace the obstacles (the count must stay the same; takes effect at the next reset).
+        With collision spheres, or an obstacle that is not a static sphere, the rows are those of
+        every (sphere, obstacle) pair (`safety.pair_rows.PairBarrier`)."""
+        if self._spheres is not None or any(getattr(o, "kind", "sphere") != "sphere" for o in obstacles):
+            from esocbf_gym.safety.pair_rows import PairBarrier
+
+            if self.config.margin == "sound":
+                raise ValueError("FilterConfig.margin='sound' protects the end-effector point against static spheres "
+                                 "only; use margin='certified' (the default) or 'paper' for whole-arm rows")
+            if getattr(self, "pair_barrier", None) is None:
+                self.pair_barrier = PairBarrier(self.model, self._spheres, obstacles, self.config.k1, self.config.k2,
+                                                ee_frame=getattr(self.model, "ee_frame", None))
+            else:
+                self.pair_barrier.set_obstacles(obstacles)
+            self._obstacles_arg = list(obstacles)
+            self._n_barrier = self.pair_barrier.n_pairs
+            self.centers, self.radii = np.zeros((0, 3)), np.zeros(0)
+            return
+        self.pair_barrier = None
         centers, radii = as_obstacles(obstacles)
         if np.any(~np.isfinite(centers)) or np.any(~(radii > 0)):
             raise ValueError("obstacles must have finite centres and radii > 0")
         if hasattr(self, "radii") and len(radii) != len(self.radii):
             raise ValueError(f"the number of obstacles changed from {len(self.radii)} to {len(radii)}")
         self.centers, self.radii = centers, radii
+        self._n_barrier = len(radii)
         self.barrier = SphereBarrier(centers, radii, self.config.k1, self.config.k2, n=self.n)
         if self.config.margin == "sound":
             self.robust_barrier = RobustSphereBarrier(centers, radii, self.config.k1, self.config.k2, self.n,
@@ -539,7 +570,11 @@ class SafetyFilterCore:
             # M(z1) of ḡ (eq. 15) and of eq. 11 (z_p, eq. 22), one factorisation for both
             q_dyn = self.observer.predict_measurement(q) if self._dyn_at_measurement else None
             terms = self.model.compute(z1, a) if q_dyn is None else self.model.compute(z1, a, q_dyn=q_dyn)
-            rows = self.barrier.rows(terms.p, terms.J, terms.JMinv, terms.Jdot_v, a, acc_drift, m, m_dot, m_ddot)
+            if self.pair_barrier is not None:  # every (sphere, obstacle) pair, at the estimate's time
+                t_row = self._time_origin + self._k * self.dt + float(cfg.delay or 0.0)
+                rows, w_pairs = self.pair_barrier.paper_rows(z1, a, acc_drift, terms.Minv, m, m_dot, m_ddot, t_row)
+            else:
+                rows = self.barrier.rows(terms.p, terms.J, terms.JMinv, terms.Jdot_v, a, acc_drift, m, m_dot, m_ddot)
 
         if self._phase == "start":
             self._update_phase(rows, u_nom)
@@ -555,6 +590,8 @@ class SafetyFilterCore:
                 u, status = np.clip(u_nom, -self.torque_limits, self.torque_limits), "pass"
         else:
             A, b = self._stack_rows(rows, terms, z2, acc_drift)
+            if self.pair_barrier is not None and self._accel_rows:  # drop the pair rows the box implies
+                self.pair_barrier.drop_implied(A, b, w_pairs, self._lo - acc_drift, self._hi - acc_drift)
             res = self.qp.solve(u_nom, A, b, brake=brake)
             u, status = res.u, res.status
         solve_time = time.perf_counter() - t0
@@ -662,7 +699,7 @@ class SafetyFilterCore:
               margin: float | None = None, last: dict[str, Any] | None = None) -> dict[str, Any]:
         if margin is None:
             margin = self._margins.at(self._k)[0] if self._margins is not None else 0.0
-        K = len(self.radii)
+        K = self._n_barrier
         out = {
             "u_nom": np.array(u_nom, dtype=float),
             "u_safe": np.array(u, dtype=float),
@@ -708,7 +745,8 @@ class SafetyFilterCore:
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         # Rebuilt from its arguments, then the episode state copied in: the compiled path's
         # buffers are views into one block, which a field-by-field copy would silently break.
-        return (_restore_core, (self.model, list(zip(self.centers, self.radii)), self._init_kwargs,
+        obstacles = self._obstacles_arg if self.pair_barrier is not None else list(zip(self.centers, self.radii))
+        return (_restore_core, (self.model, obstacles, self._init_kwargs,
                                 self._episode_state()))
 
     def _episode_state(self) -> dict[str, Any] | None:

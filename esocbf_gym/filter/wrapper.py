@@ -228,7 +228,11 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._obstacles_from_spec = obstacles is None and spec is not None
         if self._obstacles_from_spec:
             obstacles = spec.obstacles
-        as_obstacles(obstacles)  # named errors in the order the arguments are listed
+        # whole-arm safety: the spec's collision spheres (safety_geometry="arm") are protected
+        # instead of the end-effector point, every one against every obstacle (safety.pair_rows)
+        spheres = getattr(spec, "collision_spheres", None) if spec is not None else None
+        if spheres is None and not any(hasattr(o, "kind") and o.kind != "sphere" for o in obstacles):
+            as_obstacles(obstacles)  # named errors in the order the arguments are listed
         if torque_limits is None:
             if spec is not None:
                 torque_limits = spec.torque_limits
@@ -264,7 +268,8 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
         self.core = SafetyFilterCore(robot_model, obstacles, torque_limits=torque_limits, dt=dt, config=cfg,
                                      accel_limits=accel_limits, velocity_limits=velocity_limits,
-                                     horizon_s=horizon_s, kernels=kernels)
+                                     horizon_s=horizon_s, kernels=kernels, collision_spheres=spheres,
+                                     time_origin=float(getattr(spec, "time_origin", 0.0)) if spec is not None else 0.0)
         n = self.core.n
         if cfg.observe_estimates:
             if not isinstance(env.observation_space, gym.spaces.Box):

@@ -141,6 +141,30 @@ class PinocchioPointSet:
         """(S, 3) the points in their joint's frame (m): p_s = oMi[joint_s] * joint_offsets[s]."""
         return self._r.copy()
 
+    def chain_lipschitz(self) -> FloatArray:
+        """(S, n) ρ_s,a ≥ ‖∂p_s/∂q_a‖ in every configuration of a serial revolute chain (m): for the
+        joints a up to the point's own joint, the summed lengths of the fixed segments joint a →
+        joint a+1 → … → the point's joint → the point (each segment is fixed in one link's frame, so
+        its length is the same in every configuration; `safety.margins.joint_lipschitz` applied to
+        the chain up to the point's link), 0 for the joints after it (they do not move it).
+        ValueError when the model is not a serial chain of 1-dof joints in dof order."""
+        pin, pm = self._pin, self._model
+        for j in range(1, pm.njoints):
+            if pm.parents[j] != j - 1 or pm.nvs[j] != 1 or pm.idx_vs[j] != j - 1:
+                raise ValueError("chain_lipschitz needs a serial chain of 1-dof joints in dof order")
+        data = pm.createData()
+        pin.forwardKinematics(pm, data, pin.neutral(pm))
+        origins = np.array([data.oMi[j].translation for j in range(1, pm.njoints)]).reshape(-1, 3)
+        out = np.zeros((len(self.bodies), self.n))
+        for s, (j, r) in enumerate(zip(self._joint, self._r)):
+            if j == 0:
+                continue
+            j = int(j)
+            pts = np.vstack([origins[:j], data.oMi[j].act(np.asarray(r, float))[None, :]])
+            seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+            out[s, :j] = np.cumsum(seg[::-1])[::-1]
+        return out
+
     @classmethod
     def from_spheres(cls, model: Any, spheres: Any) -> PinocchioPointSet:
         """The centres of a `SphereSet` (or any object with ``bodies``/``centers``)."""
