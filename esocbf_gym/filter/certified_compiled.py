@@ -95,11 +95,33 @@ class CertifiedFastStep:
         self.W = np.zeros(work_size(n))
         self.centers = np.ascontiguousarray(core.centers, float)
         self.radii = np.ascontiguousarray(core.radii, float)
-        R = 2 * K + 2 * n
         self.A = core._A
         self.b = core._b
+        R = self.A.shape[0]
         self.brake = np.zeros(n)
         self.h, self.hd, self.psi1, self.smargin = (np.zeros(K) for _ in range(4))
+        # whole-arm pairs (safety.pair_rows): cert_pre sees no obstacle (K = 0) and writes the joint-limit
+        # rows at A[:2n]; the pair kernel then writes every pair's two rows at A[2n:]
+        self.pairs = pb = core.pair_barrier
+        if pb is not None:
+            from esocbf_gym.models._point_kernels import point_buffers, point_terms_kernel
+            from esocbf_gym.safety._pair_row_kernels import certified_pair_rows_kernel
+
+            self._point_kernel, self._pair_kernel = point_terms_kernel, certified_pair_rows_kernel
+            S, N = pb.r_s.size, pb.n_pairs
+            self.pt = point_buffers(S, n)
+            self.pt_joints = np.ascontiguousarray(pb.points.joints, np.int64)
+            self.pt_offs = np.ascontiguousarray(pb.points.joint_offsets, float)
+            self.h, self.hd, self.psi1, self.smargin = (np.zeros(N) for _ in range(4))
+            self.psc = np.zeros((S, 8 + 3 * n))
+            self.pJM = np.zeros((S, 3, n))
+            self.pres = np.zeros(6)
+            g = pb.geom
+            self.pgeom = tuple(np.ascontiguousarray(a) for a in (g.rho, g.rho2, g.rho3, g.L2))
+            self.pA, self.pb_ = self.A[2 * n:], self.b[2 * n:]
+            self.t0 = core._time_origin
+            self.i_ev = {f: ck.EV_FIELDS.index(f) for f in ("q_r", "v_r", "d_r", "e_q", "e_v", "e_d", "jerk", "n_M",
+                                                          "lo", "hi")}
         self.tmp = np.zeros(8 * n + 4 * n + 16)
         # the QP's buffers (the kernel's own layout)
         self.qp = core.qp
@@ -229,6 +251,8 @@ class CertifiedFastStep:
                            self.A, self.b, self.brake, self.h, self.hd, self.psi1, self.smargin, self.tmp)
         if code == 4:
             raise np.linalg.LinAlgError("M(q) is not positive definite at the measurement or the prediction")
+        if self.pairs is not None:
+            self._pair_rows(k)
         if self.sv[9] > 0.0 and not self.warned:
             self.warned = True
             warnings.warn(
@@ -267,6 +291,25 @@ class CertifiedFastStep:
         self.st.k = k + 1
         un = u_nom if u_nom is not None else np.full(self.n, np.nan)
         return u, core._diag(un, u, _Rows(self.h, self.psi1), status, solve_time, 0.0, last=self.last(status))
+
+
+    def _pair_rows(self, k: int) -> None:
+        """Every (sphere, obstacle) pair's certified rows at the row configuration and time that
+        cert_pre fixed (safety._pair_row_kernels, the Python path's `PairBarrier.certified_rows`)."""
+        pb, ev, iv, n = self.pairs, self.ev, self.i_ev, self.n
+        s = self.cert.s
+        par = pb.obstacles.at(self.t0 + k * s.dt + s.delay) if pb.obstacles.time_varying else pb.obstacles.par
+        q_r, v_r = ev[iv["q_r"]], ev[iv["v_r"]]
+        p, J, Jd, Wp = self.pt
+        self._point_kernel(self.P, q_r, v_r, self.pt_joints, self.pt_offs, p, J, Jd, Wp)
+        RM = self.rt[2] if s.L else self.mt[2]
+        a_rows = self.tmp[6 * n:7 * n]  # min(a_cert, a_env), as cert_pre passed to the point rows
+        rho, rho2, rho3, L2 = self.pgeom
+        pb.n_pruned = self._pair_kernel(p, J, Jd, RM, v_r, ev[iv["d_r"]], ev[iv["e_q"]], ev[iv["e_v"]], ev[iv["e_d"]],
+                                        a_rows, ev[iv["jerk"]], ev[iv["n_M"]], s.dt, s.k1, s.k2, pb.sphere, pb.obstacle,
+                                        pb.r_s, pb.obstacles.kind, par, rho, rho2, rho3, L2, ev[iv["lo"]],
+                                        ev[iv["hi"]], pb.prune, self.pA, self.pb_, self.h, self.hd, self.psi1,
+                                        self.smargin, self.psc, self.pJM, self.pres)
 
 
 class _Rows:

@@ -377,9 +377,9 @@ class SafetyFilterCore:
         # Compiled per-step path (esocbf_gym.filter.compiled): None = when available, True = required.
         self._fast = None
         self.kernels_unavailable: str | None = "disabled (kernels=False)"
-        if self.pair_barrier is not None and kernels is not False:
-            # the compiled steps protect the end-effector point against static spheres only
-            self.kernels_unavailable = "the whole-arm pair rows (safety.pair_rows) run on the Python path"
+        if self.pair_barrier is not None and kernels is not False and not self._certified:
+            # the compiled paper-mode step protects the end-effector point against static spheres only
+            self.kernels_unavailable = "the paper mode's whole-arm pair rows (safety.pair_rows) run on the Python path"
             if kernels:
                 raise ValueError(f"kernels=True but the compiled path is unavailable: {self.kernels_unavailable}")
             kernels = False
