@@ -275,7 +275,8 @@ class CertifiedFastStep:
             if st < 3:
                 status = _QP_STATUS[st]
             else:  # deferred: the filter's own SafetyQP (PIQP, relaxation, brake)
-                res = core.qp.solve(u_nom, self.A, self.b, brake=self.brake)
+                res = (core.qp.solve(u_nom, self.A, self.b, brake=self.brake) if self.pairs is None
+                       else self.pairs.solve(core.qp, u_nom, self.A, self.b, self.brake))
                 np.copyto(self.u, res.u)
                 status = res.status
         solve_time = time.perf_counter() - t0

@@ -498,7 +498,7 @@ class CertifiedStep:
         elif self.braking:
             u, status = brake, "monitor_brake"
         else:
-            res = core.qp.solve(u_nom, A, b, brake=brake)
+            res = core.qp.solve(u_nom, A, b, brake=brake) if pairs is None else pairs.solve(core.qp, u_nom, A, b, brake)
             u, status = res.u, res.status
         solve_time = time.perf_counter() - t0
         u = np.array(u, dtype=float)

@@ -592,7 +592,9 @@ class SafetyFilterCore:
             A, b = self._stack_rows(rows, terms, z2, acc_drift)
             if self.pair_barrier is not None and self._accel_rows:  # drop the pair rows the box implies
                 self.pair_barrier.drop_implied(A, b, w_pairs, self._lo - acc_drift, self._hi - acc_drift)
-            res = self.qp.solve(u_nom, A, b, brake=brake)
+                res = self.pair_barrier.solve(self.qp, u_nom, A, b, brake)
+            else:
+                res = self.qp.solve(u_nom, A, b, brake=brake)
             u, status = res.u, res.status
         solve_time = time.perf_counter() - t0
 

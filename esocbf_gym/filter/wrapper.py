@@ -168,6 +168,10 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
     accel_limits : (n,) rad/s²; default: the spec's ``qdd_max``.
     horizon_s : length of the precomputed margin table (s); afterwards the bound's final value.
     kernels : None (compiled path when available), True (required), False (Python path).
+    safety_geometry : what the filter protects: None (the spec's: its ``collision_spheres`` when
+        the env was made with ``safety_geometry="arm"``, else the end-effector point), "ee" (the
+        point only) or "arm"; with spheres, or an obstacle that is not a static sphere, every
+        (sphere, obstacle) pair gets rows (`esocbf_gym.safety.pair_rows`, docs/whole_arm.md).
     **overrides : FilterConfig fields.
 
     The filter itself is ``self.core`` (`SafetyFilterCore`); its ``observer``, ``config``,
@@ -203,11 +207,13 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         accel_limits: Sequence[float] | np.ndarray | None = None,
         horizon_s: float = _DEFAULT_HORIZON_S,
         kernels: bool | None = None,
+        safety_geometry: str | None = None,
         **overrides: Any,
     ) -> None:
         # Only plain arguments are recorded (env.spec re-creation, check_env); a robot model or a
         # callable cannot be deep-copied and is not needed for envs with a safety_spec.
-        gym.utils.RecordConstructorArgs.__init__(self, config=config, horizon_s=horizon_s, **overrides)
+        gym.utils.RecordConstructorArgs.__init__(self, config=config, horizon_s=horizon_s, **overrides,
+                                                 **({} if safety_geometry is None else {"safety_geometry": safety_geometry}))
         gym.Wrapper.__init__(self, env)
         cfg = resolve_config(config, overrides)
         spec = getattr(env.unwrapped, "safety_spec", None)
@@ -230,7 +236,14 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
             obstacles = spec.obstacles
         # whole-arm safety: the spec's collision spheres (safety_geometry="arm") are protected
         # instead of the end-effector point, every one against every obstacle (safety.pair_rows)
+        if safety_geometry not in (None, "ee", "arm"):
+            raise ValueError(f'safety_geometry must be None (the spec\'s), "ee" or "arm", got {safety_geometry!r}')
         spheres = getattr(spec, "collision_spheres", None) if spec is not None else None
+        if safety_geometry == "ee":  # the end-effector point only, whatever the env counts
+            spheres = None
+        elif safety_geometry == "arm" and spheres is None:
+            raise ValueError('safety_geometry="arm" needs an env whose safety_spec has collision_spheres '
+                             '(make it with safety_geometry="arm")')
         if spheres is None and not any(hasattr(o, "kind") and o.kind != "sphere" for o in obstacles):
             as_obstacles(obstacles)  # named errors in the order the arguments are listed
         if torque_limits is None:

@@ -496,3 +496,21 @@ class PairBarrier:
         b[:R][mask] = -1.0
         self.n_pruned = int(mask.sum())
         return mask
+
+    def solve(self, qp: Any, u_nom: np.ndarray, A: np.ndarray, b: np.ndarray, brake: np.ndarray) -> Any:
+        """``qp.solve`` (a `safety.qp.SafetyQP`) on the rows that were not dropped: a dropped row
+        (A = 0, b = −1) holds for every torque, so the solution is the same, and a solver that
+        works on every row (the relaxed QP, PIQP) then sees only those that can be active. One
+        SafetyQP per row count, built on first use with the filter's settings."""
+        keep = ~((b == -1.0) & ~np.any(A, axis=1))
+        m = int(keep.sum())
+        if m == A.shape[0]:
+            return qp.solve(u_nom, A, b, brake=brake)
+        cache = self.__dict__.setdefault("_qps", {})
+        q = cache.get(m)
+        if q is None:
+            from esocbf_gym.safety.qp import SafetyQP
+
+            q = cache[m] = SafetyQP(qp.n, m, qp.lb, qp.ub, solver=qp.solver, fast_path=qp.fast_path,
+                                    slack_weight=qp.slack_weight)
+        return q.solve(u_nom, A[keep], b[keep], brake=brake)
