@@ -74,6 +74,10 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                         help="FilterConfig.accel_limit_scale=0 (barrier rows only)")
     parser.add_argument("--backend", choices=["auto", "numba", "python"], default="auto",
                         help="the filter's compute backend (ESOCBFSafetyFilter(kernels=...))")
+    parser.add_argument("--arm", nargs="*", default=[], metavar="SxK",
+                        help="whole-arm runs: S arm collision spheres (the end-effector point and S − 1 of the "
+                             "Panda's spheres spread along the links) against the first K obstacles, e.g. 10x10 "
+                             "(default: none)")
     parser.add_argument("--json", type=output_file, default=None, metavar="FILE",
                         help="write the results as JSON")
     parser.add_argument("--quick", action="store_true", help="short episodes (smoke test)")
@@ -110,6 +114,7 @@ def run(name: str, args: argparse.Namespace) -> int:
         obstacles=args.obstacles, solver=args.solver, episodes=args.episodes, batch=args.batch,
         batch_steps=args.batch_steps, mass_matrix_at=args.mass_matrix_at,
         accel_rows=not args.no_accel_rows, backend=args.backend, quick=args.quick, config=config,
+        arm=_arm_sizes(args.arm),
     )
     print(format_table(res))
     if args.json is not None:
@@ -120,6 +125,40 @@ def run(name: str, args: argparse.Namespace) -> int:
             atomic_write_text(args.json, json.dumps(res, indent=1))
         print(f"wrote {args.json}")
     return 0
+
+
+def _arm_sizes(specs: list[str]) -> list[tuple[int, int]]:
+    """"SxK" strings of --arm as (S, K) pairs, both ≥ 1 (UsageError naming --arm otherwise)."""
+    from esocbf_gym.experiments.cli_args import UsageError
+
+    out = []
+    for text in specs:
+        try:
+            S, K = (int(x) for x in str(text).lower().split("x"))
+        except ValueError:
+            raise UsageError("--arm", f"{text!r} is not SxK (e.g. 10x10)") from None
+        if S < 1 or K < 1:
+            raise UsageError("--arm", f"{text!r}: S and K must be >= 1")
+        out.append((S, K))
+    return out
+
+
+def _arm_spheres(count: int) -> Any:
+    """The end-effector point and count − 1 of the Panda's moving collision spheres, evenly spread
+    over the set (so over the links, base to hand), as a `CollisionSpheres`."""
+    import numpy as np
+
+    from esocbf_gym.envs.spec import CollisionSpheres, panda_collision_spheres
+
+    full = panda_collision_spheres()
+    moving = [i for i in full.moving if full.links[i] != "ee"]
+    ee = [i for i in full.moving if full.links[i] == "ee"]
+    if count - 1 > len(moving):
+        raise ValueError(f"--arm: the Panda has {len(moving) + 1} moving spheres, asked for {count}")
+    pick = [moving[int(round(j))] for j in np.linspace(0, len(moving) - 1, count - 1)] if count > 1 else []
+    idx = sorted(pick) + ee
+    return CollisionSpheres(tuple(full.bodies[i] for i in idx), full.centers[idx], full.radii[idx],
+                            tuple(full.links[i] for i in idx), full.static[idx])
 
 
 # ============================================================================================ stats
@@ -190,14 +229,15 @@ def _noop_shim() -> Any:
 
 
 def _make_filtered(k: int, solver: str, mass_matrix_at: str | None, accel_rows: bool, backend: str,
-                   config: Any = None):
+                   config: Any = None, spheres: int | None = None):
     import gymnasium as gym
 
     import esocbf_gym  # noqa: F401
     from esocbf_gym import ESOCBFSafetyFilter, FilterConfig
 
     centers, radii = _extra_obstacles(k)
-    inner = gym.make("esocbf_gym/PandaObstacle-v0", obstacle_center=centers, obstacle_radius=radii)
+    arm = {} if spheres is None else {"safety_geometry": "arm", "collision_spheres": _arm_spheres(spheres)}
+    inner = gym.make("esocbf_gym/PandaObstacle-v0", obstacle_center=centers, obstacle_radius=radii, **arm)
     shim = _Timed(inner).env
     over: dict[str, Any] = {"solver": solver}
     if mass_matrix_at is not None:
@@ -214,7 +254,7 @@ def _make_filtered(k: int, solver: str, mass_matrix_at: str | None, accel_rows: 
         env = ESOCBFSafetyFilter(shim, cfg, **kw)
     except TypeError:  # a filter without the kernels option
         env = ESOCBFSafetyFilter(shim, cfg)
-    plain = gym.make("esocbf_gym/PandaObstacle-v0", obstacle_center=centers, obstacle_radius=radii)
+    plain = gym.make("esocbf_gym/PandaObstacle-v0", obstacle_center=centers, obstacle_radius=radii, **arm)
     return env, shim, plain
 
 
@@ -350,8 +390,11 @@ def _batched(n_envs: int, steps: int, solver: str, backend: str, mass_matrix_at:
 
 
 def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), batch_steps=7500,
-              mass_matrix_at=None, accel_rows=True, backend="auto", quick=False, config=None) -> dict[str, Any]:
-    """Run the benchmark; ``config``: a FilterConfig, or the path of its YAML, to start from."""
+              mass_matrix_at=None, accel_rows=True, backend="auto", quick=False, config=None,
+              arm=()) -> dict[str, Any]:
+    """Run the benchmark; ``config``: a FilterConfig, or the path of its YAML, to start from; ``arm``:
+    (S, K) whole-arm runs (S arm spheres against K obstacles, every pair with rows), keyed
+    "arm S=.. K=..", measured in the same process as the point runs."""
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -370,8 +413,8 @@ def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), ba
         },
         "runs": {},
     }
-    for k in obstacles:
-        env, shim, plain = _make_filtered(k, solver, mass_matrix_at, accel_rows, backend, config)
+    for k, spheres in [(k, None) for k in obstacles] + [(K, S) for S, K in arm]:
+        env, shim, plain = _make_filtered(k, solver, mass_matrix_at, accel_rows, backend, config, spheres)
         res["meta"].setdefault("kernels", getattr(env, "kernels", False))
         res["meta"].setdefault("config", env.config.to_dict())
         # warm-up episode (JIT, caches), which also records the filter's inputs for the parts'
@@ -406,7 +449,9 @@ def benchmark(obstacles=(1, 10), solver="piqp", episodes=2, batch=(1, 8, 64), ba
         if active_t.size:
             run["qp_active_window_s"] = [float(active_t.min()), float(active_t.max())]
         run["parts"] = _replay(env, rec, 1 if quick else 3)
-        res["runs"][f"K={k}"] = run
+        if spheres is not None:
+            run["pairs"] = int(env.core.pair_barrier.n_pairs)
+        res["runs"][f"K={k}" if spheres is None else f"arm S={spheres} K={k}"] = run
         env.close()
         plain.close()
         del qp_t
@@ -434,6 +479,11 @@ def _targets(res: dict[str, Any]) -> list[dict[str, Any]]:
     if "K=10" in runs:
         f = runs["K=10"]["live"]["filter step"]
         add("filter step, 10 obstacles: median ≤ 4 × mj_step", f.get("median_x"), 4.0)
+    for key, r in runs.items():
+        if key.startswith("arm S=10 K=10"):
+            f = r["live"]["filter step"]
+            add("filter step, 10 arm spheres x 10 obstacles: median ≤ 4 × mj_step", f.get("median_x"), 4.0)
+            add("filter step, 10 arm spheres x 10 obstacles: p99 ≤ 15 × mj_step", f.get("p99_x"), 15.0)
     b = res.get("batched", {}).get("N=64")
     if b:
         add("batched N=64: per-env filter cost (median) ≤ 1 × mj_step", b["per_env_filter"].get("median_x"), 1.0)
