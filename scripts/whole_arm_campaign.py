@@ -20,8 +20,13 @@ are shelves (`PandaShelf-v0`), odd ones crossings (`PandaCrossing-v0`):
 | crossing | direction | ± the horizontal normal of the path |
 | both | reference start / end hold | 0.5 s / 0.5 s |
 
-Both filters: `ESOCBFSafetyFilter(env, k1=20, k2=20, safety_geometry=...)`, the certified mode
-with its default assumptions (docs/certified.md); the gains are lowered from the default 60 because an
+A draw whose obstacles are within 5 cm (`START_CLEARANCE`) of an arm sphere at t = 0 is redrawn
+(the next attempt's stream): the theorem starts outside every obstacle. The disturbance is the
+env's constant f_dis switched on over 1 s (`disturbance_ramp=1.0`, so |ḟ| ≤ 1.875 f_dis/s), and
+the filters are told so: ``disturbance_rate = (12, 12, 12, 12, 4, 4, 4)`` N·m/s = 2 f_dis/s.
+
+Both filters: `ESOCBFSafetyFilter(env, k1=20, k2=20, safety_geometry=..., disturbance_rate=...)`, the
+certified mode with its other assumptions at their defaults (docs/certified.md); the gains are lowered from the default 60 because an
 obstacle approaching at v needs point accelerations of about k2·v (docs/whole_arm.md). The nominal is
 the env's tracking PID. Each episode's records go to ``<out>/episodes.jsonl`` (one line per run,
 appended as it ends, so ``--resume`` skips what is there); the summary to ``<out>/summary.json``.
@@ -43,9 +48,14 @@ import numpy as np
 SEED = 20261216
 
 
-def draw(episode: int, seed: int = SEED) -> dict[str, Any]:
+#: a scene is redrawn (next attempt) until every obstacle is this far (m) from every arm sphere at t = 0:
+#: the theorem starts outside every obstacle, and an arm that starts touching one is no test of a filter
+START_CLEARANCE = 0.05
+
+
+def draw(episode: int, seed: int = SEED, attempt: int = 0) -> dict[str, Any]:
     """The scene of one episode (module table): env id and its keyword arguments."""
-    rng = np.random.default_rng([seed, episode])
+    rng = np.random.default_rng([seed, episode, attempt])
     start, hold = 0.5, 0.5
     if episode % 2 == 0:
         from esocbf_gym.envs.obstacles import Box, Plane
@@ -84,18 +94,29 @@ def draw(episode: int, seed: int = SEED) -> dict[str, Any]:
     return {"env_id": env_id, "kwargs": kw, "scene": scene}
 
 
-def run(episode: int, geometry: str, gains: float) -> dict[str, Any]:
+def run(episode: int, geometry: str, gains: float, ramp: float = 1.0,
+        rate: tuple[float, ...] = (12.0, 12.0, 12.0, 12.0, 4.0, 4.0, 4.0)) -> dict[str, Any]:
     """One run: the drawn scene, the filter protecting `geometry`; violations counted on the arm."""
     import gymnasium as gym
 
     import esocbf_gym
     from esocbf_gym.agents import PIDController
 
-    d = draw(episode)
-    env = gym.make(d["env_id"], safety_geometry="arm", **d["kwargs"])
+    for attempt in range(50):
+        d = draw(episode, attempt=attempt)
+        env = gym.make(d["env_id"], safety_geometry="arm", disturbance_ramp=ramp, **d["kwargs"])
+        env.reset(seed=episode)
+        base = env.unwrapped
+        pts, rad = base.sphere_positions(moving_only=True), base.safety_spec.collision_spheres.radii
+        rad = rad[base.safety_spec.collision_spheres.moving]
+        clear = min(float(np.min(ob.signed_distance(pts, 0.0) - rad)) for ob in base.safety_spec.obstacles)
+        if clear >= START_CLEARANCE:
+            break
+        env.close()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        filt = esocbf_gym.ESOCBFSafetyFilter(env, k1=gains, k2=gains, safety_geometry=geometry)
+        filt = esocbf_gym.ESOCBFSafetyFilter(env, k1=gains, k2=gains, safety_geometry=geometry,
+                                             disturbance_rate=list(rate))
         pid = PIDController.from_env(filt)
         obs, info = filt.reset(seed=episode)
         cost, steps, min_h, links, status = 0, 0, float(info["h_true"]), set(), {}
@@ -114,7 +135,8 @@ def run(episode: int, geometry: str, gains: float) -> dict[str, Any]:
             uncert += not sf["certified"]
             if term or trunc:
                 break
-    return {"episode": episode, "geometry": geometry, "env_id": d["env_id"], "scene": d["scene"], "steps": steps,
+    return {"episode": episode, "geometry": geometry, "env_id": d["env_id"], "scene": d["scene"], "attempt": attempt,
+            "start_clearance": clear, "steps": steps,
             "violating_steps": cost, "violated": cost > 0, "links": sorted(links), "min_h_true": min_h,
             "qp_status": status, "uncertified_steps": uncert, "terminated": bool(term),
             "reflex": info.get("reflex"), "monitor_violations": int(sf["assumption_violations"]),
@@ -151,6 +173,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="docs/results/whole_arm/campaign")
     ap.add_argument("--gains", type=float, default=20.0, help="k1 = k2 of both filters (1/s)")
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--first", type=int, default=0, help="first episode index run by this process")
+    ap.add_argument("--step", type=int, default=1, help="run every step-th episode from --first (shards)")
     args = ap.parse_args(argv)
     if args.episodes < 1:
         ap.error("--episodes must be >= 1")
@@ -170,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
             done[(r["episode"], r["geometry"])] = r
     elif log.exists():
         log.unlink()
-    for ep in range(args.episodes):
+    for ep in range(args.first, args.episodes, args.step):
         for geom in ("ee", "arm"):
             if (ep, geom) in done:
                 continue
@@ -181,6 +205,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{ep:4d} {geom:3s} {r['env_id'].split('/')[-1]:18s} violating steps {r['violating_steps']:5d} "
                   f"links {r['links']} min h {r['min_h_true']:.4f} cpu {r['cpu_s']:.1f}s", flush=True)
     records = [done[k] for k in sorted(done) if k[0] < args.episodes]
+    if args.step != 1:
+        return 0  # a shard: the summary is written by a run over all episodes with --resume
     summary = {"command": "python scripts/whole_arm_campaign.py " + " ".join(sys.argv[1:] if argv is None else argv),
                "seed": SEED, "episodes": args.episodes, "gains": args.gains, "results": summarize(records)}
     atomic_write_json(out / "summary.json", summary)

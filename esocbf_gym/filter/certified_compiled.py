@@ -104,25 +104,28 @@ class CertifiedFastStep:
         # rows at A[:2n]; the pair kernel then writes every pair's two rows at A[2n:]
         self.pairs = pb = core.pair_barrier
         if pb is not None:
-            from esocbf_gym.models._point_kernels import point_buffers, point_terms_kernel
+            from esocbf_gym.models._point_kernels import point_buffers
             from esocbf_gym.safety._pair_row_kernels import certified_pair_rows_kernel
 
-            self._point_kernel, self._pair_kernel = point_terms_kernel, certified_pair_rows_kernel
+            self._pair_kernel = certified_pair_rows_kernel
             S, N = pb.r_s.size, pb.n_pairs
             self.pt = point_buffers(S, n)
             self.pt_joints = np.ascontiguousarray(pb.points.joints, np.int64)
             self.pt_offs = np.ascontiguousarray(pb.points.joint_offsets, float)
-            self.h, self.hd, self.psi1, self.smargin = (np.zeros(N) for _ in range(4))
+            self.pdiag = np.zeros((4, N))
+            self.h, self.hd, self.psi1, self.smargin = self.pdiag
             self.psc = np.zeros((S, 8 + 3 * n))
             self.pJM = np.zeros((S, 3, n))
             self.pres = np.zeros(6)
-            g = pb.geom
-            self.pgeom = tuple(np.ascontiguousarray(a) for a in (g.rho, g.rho2, g.rho3, g.L2))
+            self.prho = np.ascontiguousarray(pb.geom.rho)
+            self.pL2 = np.ascontiguousarray(pb.geom.L2)
             self.pA, self.pb_ = self.A[2 * n:], self.b[2 * n:]
             self.t0 = core._time_origin
-            self.i_ev = {f: ck.EV_FIELDS.index(f) for f in ("q_r", "v_r", "d_r", "e_q", "e_v", "e_d", "jerk", "n_M",
-                                                          "lo", "hi")}
+            self.piv = np.array([ck.EV_FIELDS.index(f) for f in ("q_r", "v_r", "d_r", "e_q", "e_v", "e_d", "jerk", "n_M",
+                                                                  "lo", "hi")], dtype=np.int64)
+            self.pcs = np.array([s.dt, s.k1, s.k2, 1.0 if pb.prune else 0.0])
         self.tmp = np.zeros(8 * n + 4 * n + 16)
+        self.p_arow = self.tmp[6 * n:7 * n]  # min(a_cert, a_env): what cert_pre passes to the point rows
         # the QP's buffers (the kernel's own layout)
         self.qp = core.qp
         self.span = np.ascontiguousarray(core.qp._span, float)
@@ -297,20 +300,14 @@ class CertifiedFastStep:
     def _pair_rows(self, k: int) -> None:
         """Every (sphere, obstacle) pair's certified rows at the row configuration and time that
         cert_pre fixed (safety._pair_row_kernels, the Python path's `PairBarrier.certified_rows`)."""
-        pb, ev, iv, n = self.pairs, self.ev, self.i_ev, self.n
-        s = self.cert.s
-        par = pb.obstacles.at(self.t0 + k * s.dt + s.delay) if pb.obstacles.time_varying else pb.obstacles.par
-        q_r, v_r = ev[iv["q_r"]], ev[iv["v_r"]]
+        pb = self.pairs
+        obs = pb.obstacles
+        par = obs.at(self.t0 + k * self.pcs[0] + self.cert.s.delay) if obs.time_varying else obs.par
         p, J, Jd, Wp = self.pt
-        self._point_kernel(self.P, q_r, v_r, self.pt_joints, self.pt_offs, p, J, Jd, Wp)
-        RM = self.rt[2] if s.L else self.mt[2]
-        a_rows = self.tmp[6 * n:7 * n]  # min(a_cert, a_env), as cert_pre passed to the point rows
-        rho, rho2, rho3, L2 = self.pgeom
-        pb.n_pruned = self._pair_kernel(p, J, Jd, RM, v_r, ev[iv["d_r"]], ev[iv["e_q"]], ev[iv["e_v"]], ev[iv["e_d"]],
-                                        a_rows, ev[iv["jerk"]], ev[iv["n_M"]], s.dt, s.k1, s.k2, pb.sphere, pb.obstacle,
-                                        pb.r_s, pb.obstacles.kind, par, rho, rho2, rho3, L2, ev[iv["lo"]],
-                                        ev[iv["hi"]], pb.prune, self.pA, self.pb_, self.h, self.hd, self.psi1,
-                                        self.smargin, self.psc, self.pJM, self.pres)
+        pb.n_pruned = self._pair_kernel(self.P, self.pt_joints, self.pt_offs, p, J, Jd, Wp,
+                                        self.rt[2] if self.cert.s.L else self.mt[2], self.ev, self.piv, self.p_arow,
+                                        self.pcs, pb.sphere, pb.obstacle, pb.r_s, obs.kind, par, self.prho, self.pL2,
+                                        self.pA, self.pb_, self.pdiag, self.psc, self.pJM, self.pres)
 
 
 class _Rows:

@@ -11,6 +11,7 @@ import math
 import numba as nb
 
 from esocbf_gym._numba import _JIT
+from esocbf_gym.models._point_kernels import point_terms_kernel
 
 
 @nb.njit(**_JIT)
@@ -77,13 +78,49 @@ def _pair_phi(kind, par, o, p0, p1, p2, r_s, reach, out):
         out[5] = 1.0
 
 
+@nb.njit(inline="always", **_JIT)
+def _chain_mul(rho, s, x, out):
+    """out = ρ2 x for the chain bounds ρ2_ab = ρ_max(a,b) of sphere s (`robust.ChainGeometry.from_rho`):
+    (ρ2 x)_a = ρ_a Σ_{c≤a} x_c + Σ_{c>a} ρ_c x_c, in O(n)."""
+    n = x.shape[0]
+    tail = 0.0
+    for a in range(n - 1, -1, -1):
+        out[a] = tail
+        tail += rho[s, a] * x[a]
+    head = 0.0
+    for a in range(n):
+        head += x[a]
+        out[a] += rho[s, a] * head
+
+
 @nb.njit(**_JIT)
-def certified_pair_rows_kernel(p, J, Jdv, RM, v_r, d_r, e_q, e_v, e_d, a_bar, jerk, n_M, dt, k1, k2, sph, obi, r_s,
-                               kind, par, rho, rho2, rho3, L2, lo, hi, prune, A, b, h, hd, psi1, smargin, sc, JM, res):
-    """Rows of `pair_rows.certified_pair_rows` into A[:2N], b[:2N] (N = sph.size pairs), with the
-    rows the box lo ≤ M⁻¹u ≤ hi implies neutralised (A = 0, b = −1) when ``prune``; h₋, ḣ₋, ψ1₋
-    and the inter-sample margin per pair into h, hd, psi1, smargin. RM = M(q_r)⁻¹; sc: (S, 8 + 3n)
-    scratch; JM: (S, 3, n) scratch (J M⁻¹); res: 6 floats. Returns the number of rows dropped."""
+def certified_pair_rows_kernel(P, joints, offs, pt_p, pt_J, pt_Jdv, pt_W, RM, ev, iv, a_bar, cs, sph, obi, r_s,
+                               kind, par, rho, L2, A, b, diag, sc, JM, res):
+    """The protected spheres' kinematics at the row configuration (`models._point_kernels`, into
+    pt_p, pt_J, pt_Jdv) and the rows of `pair_rows.certified_pair_rows` into A[:2N], b[:2N]
+    (N = sph.size pairs), with the rows the box lo ≤ M⁻¹u ≤ hi implies neutralised (A = 0, b = −1)
+    when cs[3] > 0; h₋, ḣ₋, ψ1₋ and the inter-sample margin per pair into diag (4, N).
+
+    RM = M(q_r)⁻¹; ev, iv: the rows q_r, v_r, d_r, e_q, e_v, e_d, jerk, n_M, lo, hi of ev are
+    ev[iv[0]], …, ev[iv[9]]; a_bar: the accelerations the rows assume; cs = (dt, k1, k2, prune);
+    the chain bounds are those of `robust.ChainGeometry.from_rho` (ρ2_ab = ρ_max(a,b),
+    ρ3_abc = ρ_max(a,b,c)), evaluated from rho (S, n) in O(n) per sphere; sc: (S, 8 + 3n) and
+    JM: (S, 3, n) scratch; res: 6 floats. Returns the number of rows dropped."""
+    q_r = ev[iv[0]]
+    v_r = ev[iv[1]]
+    d_r = ev[iv[2]]
+    e_q = ev[iv[3]]
+    e_v = ev[iv[4]]
+    e_d = ev[iv[5]]
+    jerk = ev[iv[6]]
+    n_M = ev[iv[7]]
+    lo = ev[iv[8]]
+    hi = ev[iv[9]]
+    dt, k1, k2 = cs[0], cs[1], cs[2]
+    prune = cs[3] > 0.0
+    point_terms_kernel(P, q_r, v_r, joints, offs, pt_p, pt_J, pt_Jdv, pt_W)
+    p, J, Jdv = pt_p, pt_J, pt_Jdv
+    h, hd, psi1, smargin = diag[0], diag[1], diag[2], diag[3]
     S = p.shape[0]
     n = v_r.shape[0]
     N = sph.shape[0]
@@ -94,8 +131,8 @@ def certified_pair_rows_kernel(p, J, Jdv, RM, v_r, d_r, e_q, e_v, e_d, a_bar, je
         ee += e_v[i] * e_v[i]
     vn = math.sqrt(vv)
     evn = math.sqrt(ee)
-    # per sphere: r_p, L3, r_pT, P1, P2, P3 (sc[:, 0:6]), ρ2 e_q (sc[:, 8:8+n]), ρ2 eqT (sc[:, 8+n:8+2n]),
-    # with V = |v_r| + e_v + ā dt and eqT = e_q + V dt in sc[:, 8+2n:8+3n] (row 0 only)
+    # per sphere: r_p, L3, r_pT, P1, P2, P3 (sc[:, 0:6]), ρ2 e_q (sc[:, 8:8+n]), ρ2 eqT (sc[:, 8+n:8+2n]);
+    # V = |v_r| + e_v + ā dt, eqT = e_q + V dt and scratch in the last rows' spare columns
     V = sc[0, 8 + 2 * n:8 + 3 * n]
     for a in range(n):
         V[a] = abs(v_r[a]) + e_v[a] + a_bar[a] * dt
@@ -105,36 +142,38 @@ def certified_pair_rows_kernel(p, J, Jdv, RM, v_r, d_r, e_q, e_v, e_d, a_bar, je
         for a in range(n):
             r_p += rho[s, a] * e_q[a]
             r_pT += rho[s, a] * (e_q[a] + V[a] * dt)
-        L3s = 0.0
-        for a in range(n):
-            for c in range(n):
-                t = 0.0
-                for d in range(n):
-                    t += rho3[s, a, c, d] * e_q[d]
-                L3s += t * t
+        t_eq = sc[s, 8:8 + n]
+        t_eqT = sc[s, 8 + n:8 + 2 * n]
+        _chain_mul(rho, s, e_q, t_eq)
+        # ρ2 eqT = ρ2 e_q + dt ρ2 V (linear)
+        _chain_mul(rho, s, V, t_eqT)
+        VrV = 0.0
         w_v = 0.0
         w_a = 0.0
-        VrV = 0.0
+        L3s = 0.0
+        for a in range(n):
+            VrV += V[a] * t_eqT[a]  # Vᵀρ2V (t_eqT holds ρ2 V here)
+        for a in range(n):
+            t_eqT[a] = t_eq[a] + dt * t_eqT[a]
+            w_v += t_eqT[a] * V[a]
+            w_a += t_eqT[a] * a_bar[a]
+            # L3² = Σ_ab (Σ_c ρ_max(a,b,c) e_q,c)² = Σ_m (2m + 1)(ρ2 e_q)_m²
+            L3s += (2.0 * a + 1.0) * t_eq[a] * t_eq[a]
+        # Vᵀρ2ā and ρ3[V, V, V] = Σ_m ρ_m (S_m³ − S_{m−1}³), S_m = Σ_{a≤m} V_a
         Vra = 0.0
-        for a in range(n):
-            t = 0.0
-            t2 = 0.0
-            for c in range(n):
-                t += rho2[s, a, c] * e_q[c]
-                t2 += rho2[s, a, c] * (e_q[c] + V[c] * dt)
-                VrV += V[a] * rho2[s, a, c] * V[c]
-                Vra += V[a] * rho2[s, a, c] * a_bar[c]
-            sc[s, 8 + a] = t
-            sc[s, 8 + n + a] = t2
-            w_v += t2 * V[a]
-            w_a += t2 * a_bar[a]
+        tail = 0.0
+        head = 0.0
         cub = 0.0
+        Sm = 0.0
+        for a in range(n - 1, -1, -1):
+            Vra += V[a] * tail
+            tail += rho[s, a] * a_bar[a]
         for a in range(n):
-            for c in range(n):
-                t = 0.0
-                for d in range(n):
-                    t += rho3[s, a, c, d] * V[d]
-                cub += V[a] * V[c] * t
+            head += a_bar[a]
+            Vra += V[a] * rho[s, a] * head
+            S0 = Sm
+            Sm += V[a]
+            cub += rho[s, a] * (Sm * Sm * Sm - S0 * S0 * S0)
         Jv0 = 0.0
         Jv1 = 0.0
         Jv2 = 0.0
