@@ -415,6 +415,8 @@ class SafetyFilterCore:
         """Replace the obstacles (the count must stay the same; takes effect at the next reset).
         With collision spheres, or an obstacle that is not a static sphere, the rows are those of
         every (sphere, obstacle) pair (`safety.pair_rows.PairBarrier`)."""
+        if obstacles is None:
+            as_obstacles(obstacles)  # raises, naming it
         if self._spheres is not None or any(getattr(o, "kind", "sphere") != "sphere" for o in obstacles):
             from esocbf_gym.safety.pair_rows import PairBarrier
 
@@ -429,6 +431,7 @@ class SafetyFilterCore:
             self._obstacles_arg = list(obstacles)
             self._n_barrier = self.pair_barrier.n_pairs
             self.centers, self.radii = np.zeros((0, 3)), np.zeros(0)
+            self.barrier = self.pair_barrier
             return
         self.pair_barrier = None
         centers, radii = as_obstacles(obstacles)
@@ -776,7 +779,7 @@ class SafetyFilterCore:
         does exactly what ``step`` does for it. Parts overwrite the filter's buffers: use it on
         a filter whose episode is over. None in the certified mode (its step is timed whole).
         """
-        if self._certified:
+        if self._certified or self.pair_barrier is not None:
             return None
         if self._fast is not None:
             from esocbf_gym.filter.compiled import bench_parts

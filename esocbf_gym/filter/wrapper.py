@@ -244,7 +244,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         elif safety_geometry == "arm" and spheres is None:
             raise ValueError('safety_geometry="arm" needs an env whose safety_spec has collision_spheres '
                              '(make it with safety_geometry="arm")')
-        if spheres is None and not any(hasattr(o, "kind") and o.kind != "sphere" for o in obstacles):
+        if spheres is None and not any(hasattr(o, "kind") and o.kind != "sphere" for o in obstacles or ()):
             as_obstacles(obstacles)  # named errors in the order the arguments are listed
         if torque_limits is None:
             if spec is not None:
