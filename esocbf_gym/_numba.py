@@ -33,11 +33,13 @@ _JIT = dict(cache=True, fastmath=False, boundscheck=False, nogil=True, error_mod
 KERNEL_MODULES: tuple[str, ...] = (
     "_numba.py",
     "models/_chain_kernels.py",
+    "models/_point_kernels.py",
     "estimation/_observer_kernels.py",
     "estimation/_certified_kernels.py",
     "safety/_row_kernels.py",
     "safety/_qp_kernels.py",
     "safety/_certified_row_kernels.py",
+    "safety/_pair_row_kernels.py",
     "filter/_kernels.py",
     "filter/_certified_kernels.py",
 )
