@@ -95,12 +95,37 @@ class CertifiedFastStep:
         self.W = np.zeros(work_size(n))
         self.centers = np.ascontiguousarray(core.centers, float)
         self.radii = np.ascontiguousarray(core.radii, float)
-        R = 2 * K + 2 * n
         self.A = core._A
         self.b = core._b
+        R = self.A.shape[0]
         self.brake = np.zeros(n)
         self.h, self.hd, self.psi1, self.smargin = (np.zeros(K) for _ in range(4))
+        # whole-arm pairs (safety.pair_rows): cert_pre sees no obstacle (K = 0) and writes the joint-limit
+        # rows at A[:2n]; the pair kernel then writes every pair's two rows at A[2n:]
+        self.pairs = pb = core.pair_barrier
+        if pb is not None:
+            from esocbf_gym.models._point_kernels import point_buffers
+            from esocbf_gym.safety._pair_row_kernels import certified_pair_rows_kernel
+
+            self._pair_kernel = certified_pair_rows_kernel
+            S, N = pb.r_s.size, pb.n_pairs
+            self.pt = point_buffers(S, n)
+            self.pt_joints = np.ascontiguousarray(pb.points.joints, np.int64)
+            self.pt_offs = np.ascontiguousarray(pb.points.joint_offsets, float)
+            self.pdiag = np.zeros((4, N))
+            self.h, self.hd, self.psi1, self.smargin = self.pdiag
+            self.psc = np.zeros((S, 8 + 3 * n))
+            self.pJM = np.zeros((S, 3, n))
+            self.pres = np.zeros(6)
+            self.prho = np.ascontiguousarray(pb.geom.rho)
+            self.pL2 = np.ascontiguousarray(pb.geom.L2)
+            self.pA, self.pb_ = self.A[2 * n:], self.b[2 * n:]
+            self.t0 = core._time_origin
+            self.piv = np.array([ck.EV_FIELDS.index(f) for f in ("q_r", "v_r", "d_r", "e_q", "e_v", "e_d", "jerk", "n_M",
+                                                                  "lo", "hi")], dtype=np.int64)
+            self.pcs = np.array([s.dt, s.k1, s.k2, 1.0 if pb.prune else 0.0])
         self.tmp = np.zeros(8 * n + 4 * n + 16)
+        self.p_arow = self.tmp[6 * n:7 * n]  # min(a_cert, a_env): what cert_pre passes to the point rows
         # the QP's buffers (the kernel's own layout)
         self.qp = core.qp
         self.span = np.ascontiguousarray(core.qp._span, float)
@@ -229,6 +254,8 @@ class CertifiedFastStep:
                            self.A, self.b, self.brake, self.h, self.hd, self.psi1, self.smargin, self.tmp)
         if code == 4:
             raise np.linalg.LinAlgError("M(q) is not positive definite at the measurement or the prediction")
+        if self.pairs is not None:
+            self._pair_rows(k)
         if self.sv[9] > 0.0 and not self.warned:
             self.warned = True
             warnings.warn(
@@ -251,7 +278,8 @@ class CertifiedFastStep:
             if st < 3:
                 status = _QP_STATUS[st]
             else:  # deferred: the filter's own SafetyQP (PIQP, relaxation, brake)
-                res = core.qp.solve(u_nom, self.A, self.b, brake=self.brake)
+                res = (core.qp.solve(u_nom, self.A, self.b, brake=self.brake) if self.pairs is None
+                       else self.pairs.solve(core.qp, u_nom, self.A, self.b, self.brake))
                 np.copyto(self.u, res.u)
                 status = res.status
         solve_time = time.perf_counter() - t0
@@ -267,6 +295,19 @@ class CertifiedFastStep:
         self.st.k = k + 1
         un = u_nom if u_nom is not None else np.full(self.n, np.nan)
         return u, core._diag(un, u, _Rows(self.h, self.psi1), status, solve_time, 0.0, last=self.last(status))
+
+
+    def _pair_rows(self, k: int) -> None:
+        """Every (sphere, obstacle) pair's certified rows at the row configuration and time that
+        cert_pre fixed (safety._pair_row_kernels, the Python path's `PairBarrier.certified_rows`)."""
+        pb = self.pairs
+        obs = pb.obstacles
+        par = obs.at(self.t0 + k * self.pcs[0] + self.cert.s.delay) if obs.time_varying else obs.par
+        p, J, Jd, Wp = self.pt
+        pb.n_pruned = self._pair_kernel(self.P, self.pt_joints, self.pt_offs, p, J, Jd, Wp,
+                                        self.rt[2] if self.cert.s.L else self.mt[2], self.ev, self.piv, self.p_arow,
+                                        self.pcs, pb.sphere, pb.obstacle, pb.r_s, obs.kind, par, self.prho, self.pL2,
+                                        self.pA, self.pb_, self.pdiag, self.psc, self.pJM, self.pres)
 
 
 class _Rows:
