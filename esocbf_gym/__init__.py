@@ -40,6 +40,8 @@ _ENVS = {
     "esocbf_gym/PandaReach-v0": "esocbf_gym.envs.panda_reach:PandaReachEnv",
     "esocbf_gym/PandaShelf-v0": "esocbf_gym.envs.panda_shelf:PandaShelfEnv",
     "esocbf_gym/PandaCrossing-v0": "esocbf_gym.envs.panda_crossing:PandaCrossingEnv",
+    # an example of a user's own arm (3 joints, no safety_spec): docs/any_arm.md
+    "esocbf_gym/Arm3Obstacle-v0": "esocbf_gym.envs.arm3:Arm3ObstacleEnv",
 }
 for _id, _entry in _ENVS.items():
     if _id not in registry:

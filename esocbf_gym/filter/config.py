@@ -173,6 +173,7 @@ class FilterConfig:
     | accel_limit_scale | – | joint-limit rows (beyond the paper): |q̈̂| ≤ scale·q̈max with q̈̂ = M⁻¹u + ẑ3 + β2ω²z̃1; 0 disables all joint-limit rows |
     | velocity_limit_scale | – | and the velocity CBF d/dt ẑ2 ≤ gain·(scale·q̇max − ẑ2) (and its mirror); 0 disables it |
     | velocity_limit_gain | 1/s | class-K gain of that velocity CBF |
+    | derivation | – | set by the filter in its resolved config (``ESOCBFSafetyFilter.config``): one line per default it derived ("name: value: from what" — ω, the stated disturbance and noise, the joint limits of an arm that states none) (`esocbf_gym.filter.defaults`, docs/any_arm.md); a record, not an input |
     """
 
     omega: tuple[float, ...] | None = None
@@ -211,6 +212,9 @@ class FilterConfig:
     on_assumption_violation: str = "inflate"
     envelope_samples: int = 192
     envelope_safety_factor: float = 0.25
+    # --- derived defaults (esocbf_gym.filter.defaults): set by the filter in its resolved config ---
+    derivation: tuple[str, ...] | None = None
+    # --- end of derived defaults ---
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -276,6 +280,12 @@ class FilterConfig:
             raise ValueError(f"FilterConfig.mu2 ({self.mu2}) must be >= mu1 ({self.mu1})")
         if self.margin == "sound" and self.delta_d is None:
             raise ValueError("FilterConfig.delta_d is required by margin='sound' (bound on |d/dt Δd|, rad/s³)")
+        # --- derived defaults: a record only (what the filter derived, from what); never read back ---
+        if self.derivation is not None:
+            if isinstance(self.derivation, str) or not all(isinstance(x, str) for x in self.derivation):
+                raise ValueError(f"FilterConfig.derivation must be a list of text lines, got {self.derivation!r}")
+            s(self, "derivation", tuple(self.derivation))
+        # --- end of derived defaults ---
 
     # ------------------------------------------------------------------ construction helpers
     @classmethod
@@ -334,7 +344,9 @@ class FilterConfig:
         it, certified mode) gives the paper's ω1 for a 7-joint arm here (the filter derives its own)."""
         if self.omega is None:
             if n != len(PAPER_OMEGA1):
-                raise ValueError(f"FilterConfig.omega is None and the robot has {n} joints: state omega")
+                raise ValueError(f"FilterConfig.omega is None and the robot has {n} joints: margin={self.margin!r} takes "
+                                 f"the paper's 7-joint ω1 by default; state omega (rad/s, e.g. omega=50.0), or use "
+                                 f"the certified mode (the default), which derives ω from dt and the robot")
             return np.asarray(PAPER_OMEGA1, dtype=float)
         if len(self.omega) == 1:
             return np.full(n, self.omega[0])

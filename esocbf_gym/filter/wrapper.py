@@ -83,6 +83,7 @@ Example
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -91,6 +92,7 @@ import numpy as np
 
 from esocbf_gym.filter.config import FilterConfig
 from esocbf_gym.filter.core import _DEFAULT_HORIZON_S, SafetyFilterCore, as_obstacles, resolve_config
+from esocbf_gym.filter.defaults import derive_limits_for, resolved_config, start_overlap
 from esocbf_gym.models.robot_model import PinocchioRobotModel, RobotModel
 
 __all__ = ["ESOCBFSafetyFilter"]
@@ -263,10 +265,19 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if accel_limits is None and spec is not None:
             accel_limits = getattr(spec, "qdd_max", None)
         velocity_limits = getattr(spec, "qd_max", None) if spec is not None else None
+        # the joint limits the certified rows enforce, derived from the robot where none are stated
+        limits_record: dict[str, str] = {}
+        if cfg.margin == "certified" and (accel_limits is None or velocity_limits is None):
+            qdd, qd, limits_record = derive_limits_for(robot_model, cfg, tau, need_accel=accel_limits is None,
+                                                       need_velocity=velocity_limits is None)
+            accel_limits = qdd if accel_limits is None else accel_limits
+            velocity_limits = qd if velocity_limits is None else velocity_limits
 
         self.core = SafetyFilterCore(robot_model, obstacles, torque_limits=torque_limits, dt=dt, config=cfg,
                                      accel_limits=accel_limits, velocity_limits=velocity_limits,
                                      horizon_s=horizon_s, kernels=kernels)
+        # the resolved config: every default the filter derived, stated, with the record of from what
+        self.core.config = resolved_config(self.core, cfg, limits_record)
         n = self.core.n
         if cfg.observe_estimates:
             if not isinstance(env.observation_space, gym.spaces.Box):
@@ -279,8 +290,11 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._q_slice = spec.joint_position_slice if (spec is not None and getattr(q_from_obs, "__func__", None)
                                                       is type(spec).q_from_obs) else None
         self._core_step = self.core.step
-        # Per-episode state (cleared in reset): the latest measurement q_k (rad), the filter's copy.
+        # Per-episode state (cleared in reset): the latest measurement q_k (rad), the filter's copy;
+        # the obstacles the episode started in or at: [(index, what)]
         self._q_k: np.ndarray | None = None
+        self.start_overlap: list[tuple[int, str]] = []
+        self._warned_overlap = False
 
     # ------------------------------------------------------------------ the core's state, readable here
     config = property(lambda self: self.core.config, doc="the resolved FilterConfig")
@@ -306,6 +320,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         q0 = self._extract_q(obs)
         diag = self.core.reset(q0)
         self._q_k = q0
+        self._check_start_overlap(q0)
         info = dict(info)
         info["safety_filter"] = diag
         return self._observation(obs), info
@@ -329,6 +344,30 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return obs, reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ helpers
+    def _check_start_overlap(self, q0: np.ndarray) -> None:
+        """An obstacle the arm starts in (h(q0) < 0), or within the noise margin of (the theorem needs
+        h ≥ 0 at the start): warned once per filter, naming it; a start phase that would hold or pass
+        the nominal there ends now, so that the rows (h < 0 makes them push h up) drive the arm out."""
+        core = self.core
+        noise = core.config.noise_bound
+        eps = np.full(core.n, 5.0e-5) if noise is None else np.broadcast_to(np.asarray(noise, float), (core.n,))
+        self.start_overlap = start_overlap(core.model, q0, core.centers, core.radii, eps)
+        if not self.start_overlap:
+            return
+        released = core._phase == "start"
+        if released:
+            core._phase = "active"
+        if not self._warned_overlap:
+            self._warned_overlap = True
+            what = "; ".join(f"obstacle {i} (centre {np.round(core.centers[i], 4).tolist()} m, radius "
+                             f"{core.radii[i]:.4g} m): {txt}" for i, txt in self.start_overlap)
+            warnings.warn(
+                f"ESOCBFSafetyFilter: the arm starts inside or at the surface of {what}. The filter's guarantee "
+                f"needs the start outside every obstacle; its rows push the end-effector point out "
+                f"(h < 0 makes them demand a growing h)" + (f", so the start phase (start={core.config.start!r}) "
+                f"is skipped" if released else "") + ". Move the obstacle or the start. (Warned once per filter.)",
+                RuntimeWarning, stacklevel=3)
+
     def _extract_q(self, obs: Any) -> np.ndarray:
         return self.core._check_q(self._raw_q(obs))
 

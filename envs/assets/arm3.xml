@@ -1,4 +1,4 @@
-<!-- A 3-joint arm written from scratch for the tests: masses come from the geoms (no <inertial>),
+<!-- A 3-joint arm written from scratch (an example of a user's own arm, esocbf_gym/Arm3Obstacle-v0): masses come from the geoms (no <inertial>),
      so a model that reads only <inertial> elements sees none; torque motors with gear 1. -->
 <mujoco model="arm3">
   <compiler angle="radian" autolimits="true"/>
