@@ -306,8 +306,8 @@ class DisturbanceEnvelope:
             kw["step_std"] = _finite(d["step_std"], f"{where}.step_std", minimum=0.0)
         if "nominal" in d:
             nom = d["nominal"]
-            if not isinstance(nom, (list, tuple)) or len(nom) != 7:
-                raise SpecError(f"{where}.nominal must be 7 torques (N*m), got {nom!r}")
+            if not isinstance(nom, (list, tuple)) or not nom:
+                raise SpecError(f"{where}.nominal must be one torque per joint (N*m), got {nom!r}")
             kw["nominal"] = tuple(_finite(v, f"{where}.nominal[{i}]", minimum=0.0, strict=True)
                                   for i, v in enumerate(nom))
         return dataclasses.replace(cls(), **kw)
@@ -446,6 +446,7 @@ class CampaignSpec:
     run_sets: tuple[str, ...]
     jitter: JitterSpec = JitterSpec()
     base_dir: str = "."  # where relative filter config paths are resolved
+    env: str | None = None  # "module:attr" of another env's campaign adapter (None: PandaObstacle-v0)
 
     def set_episodes(self, name: str) -> int:
         n = self.sets[name].episodes
@@ -453,7 +454,28 @@ class CampaignSpec:
 
 
 _TOP_KEYS = ("episodes", "seed", "episode_duration", "nominals", "filters", "run_filters", "envelope",
-             "sets", "run_sets", "jitter", "description")
+             "sets", "run_sets", "jitter", "description", "env")
+
+
+def env_adapter(entry: str | None) -> Any:
+    """The campaign adapter an ``env:`` entry point names ("module:attr"; e.g.
+    `esocbf_gym.experiments.campaign_arm3.ARM3`), None for PandaObstacle-v0. An adapter gives
+    ``env_id``, ``nominals`` (name → builder), ``draw_scenario(envelope, seed, episode)``,
+    ``make_env(scenario, episode_duration)``, ``build_filter(rf, env, told_delay)`` and
+    ``default_config()``."""
+    if entry is None:
+        return None
+    import importlib
+
+    mod, _, attr = str(entry).partition(":")
+    try:
+        obj = getattr(importlib.import_module(mod), attr)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise SpecError(f"env: cannot load {entry!r} as module:attr ({exc})") from None
+    for need in ("env_id", "nominals", "draw_scenario", "make_env", "build_filter", "default_config"):
+        if not hasattr(obj, need):
+            raise SpecError(f"env: {entry!r} has no {need!r} (not a campaign env adapter)")
+    return obj
 
 
 def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -508,10 +530,15 @@ def spec_from_dict(data: Any, base_dir: str | os.PathLike[str] = ".") -> Campaig
         n = None if s.get("episodes") is None else _count(s["episodes"], f"{where}.episodes")
         sets[name] = SetSpec(env, inside, desc, n)
 
+    env_entry = d.get("env")
+    if env_entry is not None and not isinstance(env_entry, str):
+        raise SpecError(f"env must be a 'module:attr' entry point, got {env_entry!r}")
+    adapter = env_adapter(env_entry)
+    known_nominals = NOMINALS if adapter is None else adapter.nominals
     nominals = _names(d.get("nominals", ["pid", "jitter"]), "nominals")
     for i, nom in enumerate(nominals):
-        if nom not in NOMINALS:
-            raise SpecError(f"nominals[{i}] must be one of {sorted(NOMINALS)}, got {nom!r}")
+        if nom not in known_nominals:
+            raise SpecError(f"nominals[{i}] must be one of {sorted(known_nominals)}, got {nom!r}")
     run_filters = _names(d.get("run_filters", list(filters)), "run_filters")
     for i, f in enumerate(run_filters):
         if f not in filters:
@@ -522,7 +549,7 @@ def spec_from_dict(data: Any, base_dir: str | os.PathLike[str] = ".") -> Campaig
             raise SpecError(f"run_sets[{i}]: no set named {s!r} (sets: {list(sets)})")
     jitter = JitterSpec.parse(d.get("jitter", {}) or {}, "jitter")
     return CampaignSpec(episodes, seed, duration, nominals, filters, run_filters, sets, run_sets, jitter,
-                        str(Path(base_dir).resolve()))
+                        str(Path(base_dir).resolve()), env_entry)
 
 
 def load_spec(path: str | os.PathLike[str]) -> CampaignSpec:
@@ -1052,7 +1079,9 @@ def run_one(ctx: _Context, key: RunKey) -> dict[str, Any]:
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            scenario = draw_scenario(spec.sets[key.set].envelope, spec.seed, key.episode)
+            adapter = env_adapter(spec.env)
+            scenario = (draw_scenario if adapter is None else adapter.draw_scenario)(
+                spec.sets[key.set].envelope, spec.seed, key.episode)
             rec["scenario"] = scenario.to_dict()
             stage = "env"
             import gymnasium as gym
@@ -1060,20 +1089,25 @@ def run_one(ctx: _Context, key: RunKey) -> dict[str, Any]:
             import esocbf_gym  # noqa: F401  (registers the envs)
             from esocbf_gym.experiments.evaluation import rollout
 
-            env = gym.make(ENV_ID, **scenario.env_kwargs(spec.episode_duration))
+            if adapter is None:
+                env = gym.make(ENV_ID, **scenario.env_kwargs(spec.episode_duration))
+            else:
+                env = adapter.make_env(scenario, spec.episode_duration)
             base = env.unwrapped
-            rec["encounter_time_env"] = encounter_time_on_table(
-                base.reference.p, base.dt, np.asarray(scenario.obstacle_center), scenario.obstacle_radius)
+            if adapter is None:
+                rec["encounter_time_env"] = encounter_time_on_table(
+                    base.reference.p, base.dt, np.asarray(scenario.obstacle_center), scenario.obstacle_radius)
             counter = _step_counter(env)
             stage = "filter"
             try:
-                wrapped = _build_filter(ctx.filters[key.filter], counter, scenario.filter_delay)
+                build = _build_filter if adapter is None else adapter.build_filter
+                wrapped = build(ctx.filters[key.filter], counter, scenario.filter_delay)
             except ValueError as exc:
                 rec["outcome"] = "rejected"
                 rec["message"] = f"{type(exc).__name__}: {exc}"
                 return rec
             stage = "nominal"
-            nominal = NOMINALS[key.nominal](wrapped, scenario, spec)
+            nominal = (NOMINALS if adapter is None else adapter.nominals)[key.nominal](wrapped, scenario, spec)
             stage = "episode"
             stats, arrays = rollout(wrapped, nominal, seed=scenario.env_seed, record=True)
         statuses: dict[str, int] = {}
@@ -1084,6 +1118,10 @@ def run_one(ctx: _Context, key: RunKey) -> dict[str, Any]:
         if f is not None and len(f) > 1:
             f_nom = np.asarray(spec.sets[key.set].envelope.disturbance.nominal)
             rate = float(np.max(np.abs(np.diff(f, axis=0)) / (base.dt * f_nom[None, :])))
+        if not math.isfinite(stats.min_distance) and "ee_pos_true" in arrays:
+            # an env without a safety_spec: the clearance from the true point and the scenario's sphere
+            gap = np.linalg.norm(arrays["ee_pos_true"] - np.asarray(scenario.obstacle_center), axis=1)
+            stats.min_distance = float(np.min(gap) - scenario.obstacle_radius)
         rec.update({
             "outcome": "ok",
             "steps": stats.steps,
@@ -1254,8 +1292,9 @@ def _resolved_doc(spec: CampaignSpec, filters: Mapping[str, _ResolvedFilter],
             return list(x)
         return x
 
+    adapter = env_adapter(spec.env)
     return _clean({
-        "env_id": ENV_ID,
+        "env_id": ENV_ID if adapter is None else adapter.env_id,
         "seed": spec.seed,
         "episode_duration": spec.episode_duration,
         "jitter": interval(spec.jitter),
@@ -1393,16 +1432,19 @@ def run_campaign(spec: CampaignSpec, out: str | os.PathLike[str], *, workers: in
     sel_sets = tuple(sets) if sets else spec.run_sets
     sel_filters = tuple(filters) if filters else spec.run_filters
     sel_nominals = tuple(nominals) if nominals else spec.nominals
+    adapter = env_adapter(spec.env)
     for opt, names, known in (("--sets", sel_sets, spec.sets), ("--filters", sel_filters, spec.filters),
-                              ("--nominals", sel_nominals, NOMINALS)):
+                              ("--nominals", sel_nominals, NOMINALS if adapter is None else adapter.nominals)):
         for nm in names:
             if nm not in known:
                 raise SpecError(f"{opt}: no {opt[2:-1]} named {nm!r} (known: {', '.join(known)})")
 
     resolved = {name: _resolve_filter(name, spec.filters[name], spec.base_dir) for name in spec.filters}
     for s in sel_sets:  # a range that cannot be drawn (e.g. a delay range without a multiple of dt) fails now
-        draw_scenario(spec.sets[s].envelope, spec.seed, 0)
-    default_cfg = _default_config_now() if any(resolved[f].type == "default" for f in sel_filters) else None
+        (draw_scenario if adapter is None else adapter.draw_scenario)(spec.sets[s].envelope, spec.seed, 0)
+    default_cfg = None
+    if any(resolved[f].type == "default" for f in sel_filters):
+        default_cfg = _default_config_now() if adapter is None else adapter.default_config()
     doc = _resolved_doc(spec, resolved, default_cfg)
 
     out = Path(out)
@@ -1459,7 +1501,7 @@ def run_campaign(spec: CampaignSpec, out: str | os.PathLike[str], *, workers: in
     records = [r for k, r in done.items() if k in selected]
     rows = figures(records, groups, {s: spec.sets[s].inside for s in spec.sets})
     result = {
-        "env_id": ENV_ID,
+        "env_id": doc["env_id"],
         "seed": spec.seed,
         "selection": {"sets": list(sel_sets), "filters": list(sel_filters), "nominals": list(sel_nominals),
                       "episodes": {s: (episodes if episodes is not None else spec.set_episodes(s)) for s in sel_sets},
