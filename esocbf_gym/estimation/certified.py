@@ -441,6 +441,10 @@ def derive_omega(dt: float, rate: ArrayLike, a_max: ArrayLike, noise: ArrayLike,
         return _OMEGA_CACHE[key].copy()
     cap = 0.5 / float(dt) if omega_max is None else float(omega_max)
     if not (cap > omega_min > 0):
+        if omega_max is None and omega_min > 0:
+            raise ValueError(f"dt = {dt:g} s is too slow a control period for the certified mode: its observer "
+                             f"needs ω above {omega_min:g} rad/s and below 0.5/dt = {cap:g} rad/s; state omega, or "
+                             f"use margin='paper'")
         raise ValueError(f"need omega_max > omega_min > 0, got {cap}, {omega_min}")
     grid = np.geomspace(omega_min, cap, int(grid_size))
     ex = _ExpBeta(b_)

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["BoxSamples", "sample_box", "decoupled_acceleration", "coriolis_speed", "derive_limits", "derive_limits_for",
+__all__ = ["BoxSamples", "christoffel", "sample_box", "decoupled_acceleration", "coriolis_speed", "derive_limits", "derive_limits_for",
            "derivation_lines", "resolved_config", "start_overlap"]
 
 #: central-difference step (rad) of ∂M/∂q for the Christoffel symbols
@@ -50,16 +50,16 @@ class BoxSamples:
         self.Q, self.M, self.G, self.gamma_sum = Q, M, G, gamma_sum
 
 
-def _christoffel_abs_sum(mass: Any, q: np.ndarray, h: float = _FD_STEP) -> np.ndarray:
-    """Σ_bc |Γ_i,bc(q)| with Γ_i,bc = ½(∂_c M_ib + ∂_b M_ic − ∂_i M_bc) by central differences."""
+def christoffel(mass: Any, q: np.ndarray, h: float = _FD_STEP) -> np.ndarray:
+    """Γ_i,bc(q) = ½(∂_c M_ib + ∂_b M_ic − ∂_i M_bc) (n, n, n) kg·m², ∂M by central differences of
+    ``mass``: the Coriolis and centrifugal torque is c_i(q, q̇) = Σ_bc Γ_i,bc q̇_b q̇_c."""
     n = q.size
     dM = np.empty((n, n, n))  # dM[a] = ∂M/∂q_a
     for a in range(n):
         e = np.zeros(n)
         e[a] = h
         dM[a] = (np.asarray(mass(q + e), float) - np.asarray(mass(q - e), float)) / (2.0 * h)
-    gam = 0.5 * (np.transpose(dM, (1, 2, 0)) + np.transpose(dM, (1, 0, 2)) - dM)
-    return np.abs(gam).sum(axis=(1, 2))
+    return 0.5 * (np.transpose(dM, (1, 2, 0)) + np.transpose(dM, (1, 0, 2)) - dM)
 
 
 def sample_box(model: Any, q_min: np.ndarray, q_max: np.ndarray, n_samples: int = 192, seed: int = 0) -> BoxSamples:
@@ -70,7 +70,7 @@ def sample_box(model: Any, q_min: np.ndarray, q_max: np.ndarray, n_samples: int 
     Q = np.vstack([0.5 * (lo + hi), rng.uniform(lo + pad, hi - pad, size=(int(n_samples), lo.size))])
     M = np.array([np.asarray(model.mass_matrix(q), float) for q in Q])
     G = np.array([np.asarray(model.gravity(q), float) for q in Q])
-    C = np.array([_christoffel_abs_sum(model.mass_matrix, q) for q in Q])
+    C = np.array([np.abs(christoffel(model.mass_matrix, q)).sum(axis=(1, 2)) for q in Q])
     return BoxSamples(Q, M, G, C)
 
 
