@@ -1,6 +1,7 @@
 """Filter step cost by robot-model backend, side by side in one run: Pinocchio vs MuJoCo models of
 the same arm, each on the compiled and on the Python path (`SafetyFilterCore.step` alone, on
-measurements recorded from a PD episode of the arm, so both see the same inputs), with the
+measurements recorded from a PD episode of the arm, so both see the same inputs, the four filters
+taking turns 100 steps at a time so that the machine's load falls on all alike), with the
 filter's default configuration (the certified mode; the paper's construction where an arm's
 control period is too slow for the certified bound, said in the row).
 
@@ -126,6 +127,22 @@ def time_core(core, qs, us) -> float:
     return float(np.median(ts[len(ts) // 10:]) / 1e3)
 
 
+def time_interleaved(cores, qs, us, chunk: int = 100) -> dict:
+    """Median µs per step of each core over the same episode, the cores taking turns chunk by chunk,
+    so that a change of the machine's load during the run falls on all of them alike."""
+    for core in cores.values():
+        core.reset(qs[0])
+    ts = {key: [] for key in cores}
+    for start in range(0, len(qs), chunk):
+        for key, core in cores.items():
+            for k in range(start, min(start + chunk, len(qs))):
+                t0 = time.perf_counter_ns()
+                core.step(qs[k], us[k])
+                ts[key].append(time.perf_counter_ns() - t0)
+    skip = len(qs) // 10
+    return {key: float(np.median(v[skip:]) / 1e3) for key, v in ts.items()}
+
+
 def _core(model, centre, tau, dt, qdd, kernels):
     """The default (certified) filter; the paper's construction where the certified bound refuses
     the arm's control period."""
@@ -157,13 +174,13 @@ def main(argv=None) -> int:
         p0 = mj.ee_position(q0)
         mid = mj.ee_position(qs[len(qs) // 4])
         centre = mid + 0.04 * (mid - p0) / max(1e-9, np.linalg.norm(mid - p0))
-        res, modes = {}, {}
+        cores, modes = {}, {}
         for label, model in models.items():
             for kernels in (True, False):
                 core, mode = _core(model, centre, tau, dt, qdd, kernels)
                 time_core(core, qs[:200], us[:200])  # warm-up (compile / caches)
-                res[(label, kernels)] = time_core(core, qs, us)
-                modes[(label, kernels)] = mode
+                cores[(label, kernels)], modes[(label, kernels)] = core, mode
+        res = time_interleaved(cores, qs, us)
         base = res[("Pinocchio", True)]
         for (label, kernels), us_med in res.items():
             rows.append({"arm": name, "model": label, "path": "compiled" if kernels else "python",
