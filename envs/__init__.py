@@ -8,6 +8,7 @@ Registered on ``import esocbf_gym``:
 | ``esocbf_gym/PandaReach-v0`` | `PandaReachEnv` | learning task: reach a random goal around a random sphere |
 | ``esocbf_gym/PandaShelf-v0`` | `PandaShelfEnv` | reach under a shelf board: the wrist hits it, the end effector does not |
 | ``esocbf_gym/PandaCrossing-v0`` | `PandaCrossingEnv` | the paper's reference while a sphere crosses the path at 0.3 m/s |
+| ``esocbf_gym/Arm3Obstacle-v0`` | `arm3.Arm3ObstacleEnv` | an example of a user's own arm: 3 joints, no safety_spec (docs/any_arm.md) |
 
 Both are torque-controlled (N*m) at 1 kHz, observe joint positions only, report ``info["cost"]``
 and ``info["h_true"]`` from the true state and expose ``env.unwrapped.safety_spec``.

@@ -4,6 +4,10 @@ r"""Randomized safety campaign: episodes drawn from a stated envelope, every fil
     esocbf-gym campaign --sets envelope --filters none,default --out results/campaign --resume
     python scripts/campaign.py --spec configs/campaigns/default.yaml --episodes 20
 
+Another env: a spec's ``env: module:attr`` names a campaign adapter (`env_adapter`; the 3-joint
+example arm's is ``esocbf_gym.experiments.campaign_arm3:ARM3``, spec ``configs/campaigns/arm3.yaml``)
+that draws that env's scenarios, builds it, its filters and its nominals; the rest is the same.
+
 A campaign spec (YAML, strictly loaded: an unknown key or a bad range is a `SpecError` naming it;
 the shipped one is ``configs/campaigns/default.yaml``) states an *envelope*: the ranges of the
 scenario of ``esocbf_gym/PandaObstacle-v0`` that a filter is meant to cover. It also states sets

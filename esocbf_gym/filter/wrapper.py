@@ -56,6 +56,14 @@ passes, which is reported in info as `hold_expired`):
 
 `info["safety_filter"]["phase"]` is "start" or "active".
 
+An obstacle the arm starts in, or within the noise bound's margin of (the theorem needs h ≥ 0 at
+the start), is warned at reset, once per filter, naming it (``start_overlap`` lists them); the
+start phase is skipped then, so that the rows, which push h up while h < 0, drive the arm out.
+
+An arm that states no joint limits (no ``safety_spec``, no ``accel_limits=``) gets them derived
+from the model over its joint box, the torque limits and the stated disturbance
+(`esocbf_gym.filter.defaults`); every derived default is recorded in ``config.derivation``.
+
 Fallbacks
 ---------
 An infeasible QP is re-solved with slacks on the joint-limit rows only (status "relaxed_limits": the
@@ -168,7 +176,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
     torque_limits : (n,) N·m, symmetric box; default: the spec's or the action space's.
     dt : control period (s); default: the spec's.
     q_from_obs : callable obs → q (rad, (n,)); default: the spec's.
-    accel_limits : (n,) rad/s²; default: the spec's ``qdd_max``.
+    accel_limits : (n,) rad/s²; default: the spec's ``qdd_max``, else derived from the robot (certified mode).
     horizon_s : length of the precomputed margin table (s); afterwards the bound's final value.
     kernels : None (compiled path when available), True (required), False (Python path).
     **overrides : FilterConfig fields.
