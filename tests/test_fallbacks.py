@@ -100,7 +100,8 @@ def test_a_failing_relaxation_brakes(solver, api):
 
     qp.backend.solve_relaxed = fail
     brake = np.array([0.25, -0.5])
-    r = qp.solve(np.zeros(2), A_CONFLICT, B_CONFLICT, brake=brake)
+    # the barrier row infeasible with the box: past level 4a to the backend's all-slack problem
+    r = qp.solve(np.zeros(2), A_CONFLICT, np.array([1.5, -0.2]), brake=brake)
     assert r.status == QPStatus.FALLBACK_BRAKE
     np.testing.assert_allclose(r.u, brake)
     assert "backend down" in r.message

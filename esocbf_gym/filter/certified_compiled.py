@@ -279,7 +279,7 @@ class CertifiedFastStep:
                 status = _QP_STATUS[st]
             else:  # deferred: the filter's own SafetyQP (PIQP, relaxation, brake)
                 res = (core.qp.solve(u_nom, self.A, self.b, brake=self.brake) if self.pairs is None
-                       else self.pairs.solve(core.qp, u_nom, self.A, self.b, self.brake))
+                       else self.pairs.solve(core.qp, u_nom, self.A, self.b, self.brake, limits_first=True))
                 np.copyto(self.u, res.u)
                 status = res.status
         solve_time = time.perf_counter() - t0

@@ -497,11 +497,18 @@ class PairBarrier:
         self.n_pruned = int(mask.sum())
         return mask
 
-    def solve(self, qp: Any, u_nom: np.ndarray, A: np.ndarray, b: np.ndarray, brake: np.ndarray) -> Any:
+    def solve(self, qp: Any, u_nom: np.ndarray, A: np.ndarray, b: np.ndarray, brake: np.ndarray,
+              limits_first: bool = False) -> Any:
         """``qp.solve`` (a `safety.qp.SafetyQP`) on the rows that were not dropped: a dropped row
         (A = 0, b = −1) holds for every torque, so the solution is the same, and a solver that
         works on every row (the relaxed QP, PIQP) then sees only those that can be active. One
-        SafetyQP per row count, built on first use with the filter's settings."""
+        SafetyQP per row count, built on first use with the filter's settings. The pair rows go
+        first (``qp.priority_rows`` of them, relaxed last): ``limits_first`` says that A, b hold
+        the joint-limit rows first (the compiled step's layout), which are then moved behind."""
+        if limits_first and qp.priority_rows is not None:
+            L = A.shape[0] - qp.priority_rows
+            A = np.concatenate((A[L:], A[:L]))
+            b = np.concatenate((b[L:], b[:L]))
         keep = ~((b == -1.0) & ~np.any(A, axis=1))
         m = int(keep.sum())
         if m == A.shape[0]:
