@@ -71,9 +71,14 @@ def test_core_checks_its_inputs():
     with pytest.raises(RuntimeError, match="reset"):
         core.step(PANDA_Q0, np.zeros(7))
     core.reset(PANDA_Q0)
+    # a non-finite reading is a sensor fault by default (tests/test_faults.py); without the test it raises
+    strict = SafetyFilterCore(model, [((0.3, 0.0, 0.4), 0.02)], torque_limits=PANDA_TORQUE_LIMITS, dt=1e-3,
+                              fault_detection=False)
+    strict.reset(PANDA_Q0)
     with pytest.raises(ValueError, match=r"q\[\[2\]\] are not finite"):
-        core.step(np.array([0, 0, np.nan, 0, 0, 0, 0.0]), np.zeros(7))
+        strict.step(np.array([0, 0, np.nan, 0, 0, 0, 0.0]), np.zeros(7))
     with pytest.raises(ValueError, match="action must have shape"):
         core.step(np.array(PANDA_Q0), np.zeros(3))
     u, diag = core.step(np.array(PANDA_Q0), np.zeros(7))
     assert u.shape == (7,) and diag["t"] == pytest.approx(1e-3)
+    assert core.step(np.array([0, 0, np.nan, 0, 0, 0, 0.0]), np.zeros(7))[1]["qp_status"] == "sensor_fault"

@@ -36,7 +36,7 @@ def test_path_and_load_read_the_packaged_file():
 
 def test_unknown_preset_names_the_allowed_ones():
     with pytest.raises(ValueError,
-                       match=r"unknown preset 'nope'; allowed: campaigns/default, paper_eso, paper_peso, sound, sweeps/"):
+                       match=r"unknown preset 'nope'; allowed: campaigns/default, campaigns/realrobot, paper_eso, paper_peso, sound, sweeps/"):
         presets.path("nope")
     with pytest.raises(ValueError, match="unknown preset"):
         presets.load("../configs/sound")

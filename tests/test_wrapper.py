@@ -186,11 +186,12 @@ class _NaNAt(gym.Wrapper):
 
 @pytest.mark.parametrize("kernels", [False, True])
 def test_nan_observation_mid_episode_is_returned_then_rejected_before_use(kernels):
+    # with the sensor-fault test off (by default a NaN reading brakes instead: tests/test_faults.py)
     if kernels:
         pytest.importorskip("numba")
     inner = _NaNAt(gym.make("esocbf_gym/PandaObstacle-v0", **_short()), at=3)
     inner.unwrapped.safety_spec  # the spec's q slice is read through the NaN wrapper
-    env = ESOCBFSafetyFilter(inner, kernels=kernels)
+    env = ESOCBFSafetyFilter(inner, kernels=kernels, fault_detection=False)
     assert env.kernels is kernels
     obs, _ = env.reset(seed=0)
     pid = PIDController.from_env(env)

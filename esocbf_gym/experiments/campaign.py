@@ -57,6 +57,13 @@ Filters (``filters:``, each with a ``type``)
 | config | ``ESOCBFSafetyFilter(env, FilterConfig, delay=told)`` from ``config`` (a YAML path, relative to the spec's folder, or a mapping) or ``preset`` ("sound") plus ``overrides`` |
 | baseline | `esocbf_gym.experiments.baselines.make_baseline` (e.g. "hocbf_oracle": the HOCBF-QP on the true state; it is not told the delay) |
 
+Real-robot options (``sets.<name>.env``): a set may fix env keywords for all its episodes, the
+options of docs/realrobot.md listed in `REAL_ROBOT_OPTIONS` (friction, torque_interface,
+torque_lowpass_hz, torque_rate_limit, encoder_resolution, command_faults, sensor_faults; the noise
+stays the envelope's ``noise``). They are checked at load by the env's own parsers; an unknown key
+or a bad value is a `SpecError` naming the set and the key. ``configs/campaigns/realrobot.yaml``
+uses them. Each run records ``faults_detected`` (steps with qp_status "sensor_fault").
+
 A filter that refuses a scenario at construction (a ValueError: e.g. the sound margin with an
 input delay) makes the run *rejected*, counted apart. Any other exception, at any point of a
 run, makes it a *crash*: it is recorded with its message and the step it happened at, and the
@@ -417,13 +424,48 @@ class FilterSpec:
 
 @dataclass(frozen=True)
 class SetSpec:
-    """One set of episodes: its full envelope, whether it is inside the stated envelope, and
-    optionally its own episode count."""
+    """One set of episodes: its full envelope, whether it is inside the stated envelope,
+    optionally its own episode count, and the env's real-robot options for its episodes
+    (``env``: a mapping of `REAL_ROBOT_OPTIONS`, the same for every episode of the set)."""
 
     envelope: Envelope
     inside: bool = True
     description: str = ""
     episodes: int | None = None
+    env: Mapping[str, Any] = field(default_factory=dict)
+
+
+#: the env keywords a set may fix for all its episodes (``sets.<name>.env``): the real-robot options
+#: of docs/realrobot.md (observation noise is the envelope's ``noise``); checked at load by the
+#: env's own parsers, so a bad value is a SpecError naming the set and the key
+REAL_ROBOT_OPTIONS = ("friction", "torque_interface", "torque_lowpass_hz", "torque_rate_limit", "encoder_resolution",
+                      "command_faults", "sensor_faults")
+
+
+def _parse_env_options(data: Any, where: str) -> dict[str, Any]:
+    d = _mapping(data, where, REAL_ROBOT_OPTIONS)
+    from esocbf_gym.envs import realrobot as rr
+
+    n, dt = len(_PAPER_F_DIS), 1.0e-3  # PandaObstacle-v0's joints and period
+    checks: dict[str, Callable[[Any], Any]] = {
+        "friction": lambda v: rr.parse_friction(v, n),
+        "torque_interface": rr.parse_torque_interface,
+        "command_faults": rr.parse_command_faults,
+        "sensor_faults": lambda v: rr.parse_sensor_faults(v, n, dt),
+    }
+    out: dict[str, Any] = {}
+    for key, value in d.items():
+        try:
+            if key in checks:
+                checks[key](value)
+            elif value is not None:
+                arr = np.asarray(value, dtype=float).reshape(-1)
+                if arr.size not in (1, n) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+                    raise ValueError(f"must be a positive number or {n} of them, got {value!r}")
+        except (TypeError, ValueError) as exc:
+            raise SpecError(f"{where}.{key}: {exc}") from None
+        out[key] = _clean(value)
+    return out
 
 
 def _count(value: Any, where: str, *, minimum: int = 0) -> int:
@@ -494,7 +536,7 @@ def spec_from_dict(data: Any, base_dir: str | os.PathLike[str] = ".") -> Campaig
     sets: dict[str, SetSpec] = {}
     for name, raw in sdata.items():
         where = f"sets.{_name(name, f'sets key {name!r}')}"
-        s = _mapping(raw if raw is not None else {}, where, ("envelope", "inside", "description", "episodes"))
+        s = _mapping(raw if raw is not None else {}, where, ("envelope", "inside", "description", "episodes", "env"))
         over = s.get("envelope", {}) or {}
         if not isinstance(over, Mapping):
             raise SpecError(f"{where}.envelope must be a mapping (overrides of the top-level envelope)")
@@ -506,7 +548,7 @@ def spec_from_dict(data: Any, base_dir: str | os.PathLike[str] = ".") -> Campaig
         if not isinstance(desc, str):
             raise SpecError(f"{where}.description must be text")
         n = None if s.get("episodes") is None else _count(s["episodes"], f"{where}.episodes")
-        sets[name] = SetSpec(env, inside, desc, n)
+        sets[name] = SetSpec(env, inside, desc, n, _parse_env_options(s.get("env", {}) or {}, f"{where}.env"))
 
     nominals = _names(d.get("nominals", ["pid", "jitter"]), "nominals")
     for i, nom in enumerate(nominals):
@@ -1060,7 +1102,7 @@ def run_one(ctx: _Context, key: RunKey) -> dict[str, Any]:
             import esocbf_gym  # noqa: F401  (registers the envs)
             from esocbf_gym.experiments.evaluation import rollout
 
-            env = gym.make(ENV_ID, **scenario.env_kwargs(spec.episode_duration))
+            env = gym.make(ENV_ID, **scenario.env_kwargs(spec.episode_duration), **spec.sets[key.set].env)
             base = env.unwrapped
             rec["encounter_time_env"] = encounter_time_on_table(
                 base.reference.p, base.dt, np.asarray(scenario.obstacle_center), scenario.obstacle_radius)
@@ -1098,6 +1140,7 @@ def run_one(ctx: _Context, key: RunKey) -> dict[str, Any]:
             "reflex": stats.reflex,
             "reflex_stop": bool(stats.reflex),
             "disturbance_rate": rate,
+            "faults_detected": int(statuses.get("sensor_fault", 0)),
         })
         msgs = []
         for w in caught:
@@ -1167,6 +1210,8 @@ def figures(records: Sequence[Mapping[str, Any]], groups: Sequence[tuple[str, st
             "start_steps_median": _median([r["start_steps"] for r in ok]),
             "fallback_steps_total": sum(fb.values()),
             "fallback_steps_by_class": fb,
+            "faults_detected_total": sum(int(r.get("faults_detected", 0)) for r in ok),
+            "episodes_with_faults_detected": sum(1 for r in ok if r.get("faults_detected", 0)),
             "crash_messages": sorted({r["message"] for r in rs if r["outcome"] == "crash"})[:5],
             "rejection_messages": sorted({r["message"] for r in rs if r["outcome"] == "rejected"})[:3],
             "wall_time_s_total": float(sum(r.get("wall_time_s", 0.0) for r in rs)),
@@ -1181,7 +1226,7 @@ def _fmt_mm(x: float | None) -> str:
 def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
     """The figures as a fixed-width text table (clearances and RMSE in mm)."""
     head = (f"{'set':<22} {'filter':<10} {'nominal':<7} {'eps':>4} {'viol':>4} {'crash':>5} {'rej':>4} "
-            f"{'reflex':>6} {'clr min':>8} {'clr med':>8} {'RMSE med':>8} {'interv med':>10} {'fallbk':>6}")
+            f"{'reflex':>6} {'clr min':>8} {'clr med':>8} {'RMSE med':>8} {'interv med':>10} {'fallbk':>6} {'faults':>6}")
     lines = [head, "-" * len(head)]
     for r in rows:
         iv = r["interventions_median"]
@@ -1190,9 +1235,10 @@ def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
             f"{r['crashes']:>5d} {r['rejected']:>4d} {r['reflex_stops']:>6d} "
             f"{_fmt_mm(r['min_clearance_min_m']):>8} {_fmt_mm(r['min_clearance_median_m']):>8} "
             f"{_fmt_mm(r['tracking_rmse_median_m']):>8} {('-' if iv is None else f'{iv:.0f}'):>10} "
-            f"{r['fallback_steps_total']:>6d}")
+            f"{r['fallback_steps_total']:>6d} {r.get('faults_detected_total', 0):>6d}")
     lines.append("eps = episodes, viol = violating episodes (true end-effector point inside the obstacle at "
-                 "some step), rej = the filter refused the scenario at construction; clearance and RMSE in mm")
+                 "some step), rej = the filter refused the scenario at construction, faults = readings the filter refused "
+                 "(qp_status sensor_fault); clearance and RMSE in mm")
     return "\n".join(lines)
 
 
@@ -1259,7 +1305,8 @@ def _resolved_doc(spec: CampaignSpec, filters: Mapping[str, _ResolvedFilter],
         "seed": spec.seed,
         "episode_duration": spec.episode_duration,
         "jitter": interval(spec.jitter),
-        "sets": {name: {"inside": s.inside, "description": s.description, "envelope": interval(s.envelope)}
+        "sets": {name: {"inside": s.inside, "description": s.description, "envelope": interval(s.envelope),
+                        **({"env": dict(s.env)} if s.env else {})}
                  for name, s in spec.sets.items()},
         "filters": {name: rf.describe(default_cfg) for name, rf in filters.items()},
     })

@@ -13,6 +13,12 @@ the environments wrapped with the wanted config): model, torque box, limits, gai
 
 Arrays: q, u_nom, u are (N, n) in rad / N·m; statuses are strings as in `info["safety_filter"]`.
 
+Readings are tested as by the single filter (`esocbf_gym.filter.faults`, `FilterConfig.fault_detection`):
+in `advance`, a refused reading of environment i is replaced by its observer's prediction of the
+measurement, and the next `filter` filters the braking torque there instead of its nominal
+(status "sensor_fault"); after a non-finite reading, a non-finite nominal of that environment is
+replaced the same way for the rest of its episode (status "invalid_input").
+
 >>> import gymnasium as gym, numpy as np, esocbf_gym
 >>> from esocbf_gym.filter.batched import BatchedSafetyFilter
 >>> tmpl = esocbf_gym.ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0"))
@@ -96,6 +102,14 @@ class BatchedSafetyFilter:
         self._mask = np.ones(N, dtype=bool)
         self.q_hold = np.zeros((N, n))
         self.statuses = np.full(N, "reset", dtype=object)
+        # the reading test (filter/faults.py): last accepted readings, periods since, kinds, counts
+        self._fmon = template._faults
+        self.fault_ref = np.zeros((N, n))
+        self.fault_periods = np.ones(N, dtype=np.int64)
+        self.fault = np.full(N, "", dtype=object)  # of the reading the last filter() used
+        self._next_fault = np.full(N, "", dtype=object)  # of the readings advance() received
+        self.faults = np.zeros(N, dtype=np.int64)
+        self.nonfinite = np.zeros(N, dtype=np.int64)
 
     def _stack(self, name: str) -> np.ndarray:
         """(N, …) strided view of one arena field over all environments."""
@@ -145,6 +159,10 @@ class BatchedSafetyFilter:
         np.copyto(V["q"], q0)
         self.q_hold[i] = q0
         self.statuses[i] = "reset"
+        self.fault_ref[i] = q0
+        self.fault_periods[i] = 1
+        self.fault[i] = self._next_fault[i] = ""
+        self.faults[i] = self.nonfinite[i] = 0
 
     def _table_index(self, table: Any) -> int:
         for j, tb in enumerate(self._tables):
@@ -171,14 +189,25 @@ class BatchedSafetyFilter:
         u_nom = np.asarray(u_nom, dtype=float)
         if u_nom.shape != (self.N, self.n):
             raise ValueError(f"u_nom must have shape ({self.N}, {self.n}), got {u_nom.shape}")
-        if not np.isfinite(u_nom).all():
-            bad = np.flatnonzero(~np.isfinite(u_nom).all(axis=1)).tolist()
+        mask = np.ones(self.N, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        stop = np.zeros(self.N, dtype=bool)
+        if self._fmon is not None:  # filter/faults.py: refused readings, and nominals that carry a NaN reading on
+            new = mask & (self._next_fault != "")
+            self.fault[mask] = self._next_fault[mask]
+            self._next_fault[mask] = ""
+            self.faults[new] += 1
+            self.nonfinite[new & (self.fault == "non_finite")] += 1
+            invalid = ~np.isfinite(u_nom).all(axis=1) & (self.nonfinite > 0)
+            stop = mask & ((self.fault != "") | invalid)
+        if not np.isfinite(u_nom[~stop]).all():
+            bad = np.flatnonzero(~stop & ~np.isfinite(u_nom).all(axis=1)).tolist()
             raise ValueError(f"u_nom of environments {bad} is not finite")
         if not self._ready.all():
             raise RuntimeError(f"reset_env() first for environments {np.flatnonzero(~self._ready).tolist()}")
-        mask = np.ones(self.N, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         self._mask = mask
         self.u_nom[:] = u_nom
+        for i in np.flatnonzero(stop).tolist():
+            self.u_nom[i] = self._brake_nominal(i)
         t0 = time.perf_counter()
         self.kn.batch_pre_qp(self.P, self.X, self.Cst, self.offs, self.Z, self.H, self.ptr, self._tabs, self.tab_idx,
                              self.k, self.k_peak, self.phase, self.expired, self.dt, self.max_hold_time,
@@ -192,7 +221,18 @@ class BatchedSafetyFilter:
             s = int(st[i])
             if s in _NAMES:
                 names[i] = _NAMES[s]
+        for i in np.flatnonzero(stop).tolist():
+            names[i] = "sensor_fault" if self.fault[i] else "invalid_input"
+            self.u_nom[i] = u_nom[i]  # reported as received
         return self.u
+
+    def _brake_nominal(self, i: int) -> np.ndarray:
+        """The braking torque G − M·brake_gain·ẑ2 at ẑ1 of environment i (clipped), the nominal of a
+        stop (`SafetyFilterCore._stop_step`)."""
+        t, n = self.template, self.n
+        z1, z2 = self.Z[i, :n], self.Z[i, n:2 * n]
+        terms = t.model.compute(z1, z2)
+        return np.clip(terms.G - terms.M @ (t.config.brake_gain * z2), -t.torque_limits, t.torque_limits)
 
     def _python_path(self, i: int) -> None:
         t, V, s = self.template, self.V[i], int(self.status[i])
@@ -219,9 +259,36 @@ class BatchedSafetyFilter:
             raise np.linalg.LinAlgError("M(q) is not positive definite at a measurement")
         self.k[mask] += 1
         q_next = np.asarray(q_next, dtype=float)
-        if not np.isfinite(q_next[mask]).all():
-            raise ValueError("observation: joint positions are not finite")
-        self.q[mask] = q_next[mask]
+        if self._fmon is None:
+            if not np.isfinite(q_next[mask]).all():
+                raise ValueError("observation: joint positions are not finite")
+            self.q[mask] = q_next[mask]
+            return
+        self._test_readings(q_next, mask)
+
+    def _test_readings(self, q_next: np.ndarray, mask: np.ndarray) -> None:
+        """The reading test (filter/faults.py) of the environments in mask: accepted readings
+        become the measurements, refused ones are replaced by the observer's prediction."""
+        from esocbf_gym.filter.faults import REANCHOR_PERIODS, jump_limit, reading_faults
+
+        mon = self._fmon
+        if q_next.shape != (self.N, self.n):
+            raise ValueError(f"observation: joint positions must have shape ({self.N}, {self.n}), got {q_next.shape}")
+        lim = jump_limit(mon.velocity_bound, self.dt, mon.noise_bound, self.fault_periods)
+        kinds = reading_faults(q_next, self.fault_ref, lim)
+        kinds[~mask] = ""
+        kinds[(kinds == "jump") & (self.fault_periods > REANCHOR_PERIODS)] = ""  # the test yields (faults.py)
+        self._next_fault[mask] = kinds[mask]
+        bad = kinds != ""
+        ok = mask & ~bad
+        self.q[ok] = q_next[ok]
+        self.fault_ref[ok] = q_next[ok]
+        self.fault_periods[ok] = 1
+        n = self.n
+        for i in np.flatnonzero(bad).tolist():
+            # the reading whose z_p (eq. 22; q itself for the ESO) equals ẑ1
+            self.q[i] = self.H[i, self.ptr[i]] if self.H.shape[1] else self.Z[i, :n]
+            self.fault_periods[i] += 1
 
     # ------------------------------------------------------------------ diagnostics
     def z_hat(self) -> np.ndarray:
@@ -240,4 +307,5 @@ class BatchedSafetyFilter:
             "solve_time_s": np.full(self.N, self.solve_time_s if self.template.config.report_timing else 0.0),
             "z_hat": self.z_hat(), "phase": np.where(self.phase == 1, "active", "start").astype(object),
             "hold_expired": self.expired.astype(bool), "t": self.k * self.dt,
+            "fault": self.fault.copy(), "faults": self.faults.copy(),
         }

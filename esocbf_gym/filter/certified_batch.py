@@ -54,9 +54,11 @@ class CertifiedBatch:
         u_nom = np.asarray(u_nom, dtype=float)
         if u_nom.shape != (self.N, self.n):
             raise ValueError(f"u_nom must have shape ({self.N}, {self.n}), got {u_nom.shape}")
-        if not np.isfinite(u_nom).all():
-            bad = np.flatnonzero(~np.isfinite(u_nom).all(axis=1)).tolist()
-            raise ValueError(f"u_nom of environments {bad} is not finite")
+        bad = ~np.isfinite(u_nom).all(axis=1)
+        if bad.any():  # after a NaN reading a core brakes on a NaN nominal itself (filter/faults.py)
+            bad &= np.array([c._faults is None or not c._faults.nonfinite for c in self.cores])
+        if bad.any():
+            raise ValueError(f"u_nom of environments {np.flatnonzero(bad).tolist()} is not finite")
         if not self._ready.all():
             raise RuntimeError(f"reset_env() first for environments {np.flatnonzero(~self._ready).tolist()}")
         mask = np.ones(self.N, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
@@ -68,9 +70,9 @@ class CertifiedBatch:
         """The new measurements q_next (N, n) (rad) of the environments in ``mask``."""
         q_next = np.asarray(q_next, dtype=float)
         mask = np.ones(self.N, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-        if not np.isfinite(q_next[mask]).all():
+        if not self.template.config.fault_detection and not np.isfinite(q_next[mask]).all():
             raise ValueError("observation: joint positions are not finite")
-        self.q[mask] = q_next[mask]
+        self.q[mask] = q_next[mask]  # each core's step tests its reading (filter/faults.py)
 
     def z_hat(self) -> np.ndarray:
         return np.stack([c._z_report() for c in self.cores])

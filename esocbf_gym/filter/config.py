@@ -173,6 +173,7 @@ class FilterConfig:
     | accel_limit_scale | – | joint-limit rows (beyond the paper): |q̈̂| ≤ scale·q̈max with q̈̂ = M⁻¹u + ẑ3 + β2ω²z̃1; 0 disables all joint-limit rows |
     | velocity_limit_scale | – | and the velocity CBF d/dt ẑ2 ≤ gain·(scale·q̇max − ẑ2) (and its mirror); 0 disables it |
     | velocity_limit_gain | 1/s | class-K gain of that velocity CBF |
+    | fault_detection | – | refuse a joint-position reading that is not n finite values or moves more than physically possible in one period (`esocbf_gym.filter.faults`): braking torque, qp_status "sensor_fault", the observer not fed the reading; False: such a reading raises ValueError |
     """
 
     omega: tuple[float, ...] | None = None
@@ -211,6 +212,7 @@ class FilterConfig:
     on_assumption_violation: str = "inflate"
     envelope_samples: int = 192
     envelope_safety_factor: float = 0.25
+    fault_detection: bool = True
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -267,6 +269,8 @@ class FilterConfig:
                 or self.envelope_samples < 1:
             raise ValueError(f"FilterConfig.envelope_samples must be a positive integer, got {self.envelope_samples!r}")
         s(self, "envelope_safety_factor", _float("envelope_safety_factor", self.envelope_safety_factor, nonneg=True))
+        if not isinstance(self.fault_detection, bool):
+            raise ValueError(f"FilterConfig.fault_detection must be true or false, got {self.fault_detection!r}")
         if self.margin_rate is not None:
             s(self, "margin_rate", _float("margin_rate", self.margin_rate, nonneg=True))
         s(self, "accel_limit_scale", _float("accel_limit_scale", self.accel_limit_scale, nonneg=True))

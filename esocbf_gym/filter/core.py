@@ -76,8 +76,11 @@ obstacle rows still hold), then on every row with the obstacle rows weighted fir
 are not finite, the braking torque u = G − M·brake_gain·ẑ2 (clipped; M, G as in step 2) is applied
 ("fallback_brake"). No solver error escapes mid-episode.
 
-Measurements and actions: ``step`` raises ValueError naming the joints when q_k is not n finite
-values. An action that is not n finite values raises ValueError (``on_invalid_action="raise"``)
+Measurements and actions: a reading q_k that is not n finite values, or that moves more than
+physically possible in one period, is refused (`esocbf_gym.filter.faults`, on by default,
+`FilterConfig.fault_detection`): the braking torque is applied, status "sensor_fault", and the
+observer advances on its own prediction instead of the reading; with fault_detection=False
+``step`` raises ValueError naming the joints when q_k is not n finite values. An action that is not n finite values raises ValueError (``on_invalid_action="raise"``)
 or is replaced by the braking torque (``"safe"``, status "invalid_input").
 
 `step`'s diagnostics
@@ -90,8 +93,10 @@ or is replaced by the braking torque (``"safe"``, status "invalid_input").
 | h_hat | m² | ĥ(ẑ1) per obstacle (eq. 28) |
 | psi1 | m²/s | ψ1 = ĥ̇ + k1 ĥ per obstacle |
 | gamma | m | the margin m(t) added to every radius (0 in the sound mode, whose robustness is in the rows) |
-| qp_status | str | unconstrained, fast_path, optimal, relaxed_limits, relaxed, fallback_brake, hold, pass, invalid_input |
+| qp_status | str | unconstrained, fast_path, optimal, relaxed_limits, relaxed, fallback_brake, hold, pass, invalid_input, sensor_fault |
 | fallbacks | dict | steps of this episode per fallback status (relaxed_limits, relaxed, fallback_brake, invalid_input) |
+| fault | str | the fault kind of this step's reading ("shape", "non_finite", "jump", "stuck"; "" when accepted) |
+| faults | – | readings refused in this episode |
 | solve_time_s | s | time spent in the QP |
 | z_hat | – | observer state (3, n) after the period: ẑ1 rad, ẑ2 rad/s, ẑ3 rad/s² |
 | phase | str | "start" or "active" |
@@ -111,7 +116,8 @@ import numpy as np
 
 from esocbf_gym.estimation.bounds import PaperBound, PredictiveBound, SoundBound, m_delta_bar, sampling_hold_bound
 from esocbf_gym.estimation.observer import ESO, PredictiveESO, peso_delay_margin
-from esocbf_gym.filter.config import FilterConfig
+from esocbf_gym.filter.config import DEFAULT_NOISE_BOUND, FilterConfig
+from esocbf_gym.filter.faults import FaultMonitor, surely_moving
 from esocbf_gym.models.robot_model import RobotModel
 from esocbf_gym.safety.barriers import SphereBarrier
 from esocbf_gym.safety.margins import (
@@ -159,6 +165,15 @@ def as_obstacles(obstacles: Any) -> tuple[np.ndarray, np.ndarray]:
     if not centers:
         raise ValueError("obstacles must contain at least one (center, radius)")
     return np.array(centers), np.array(radii)
+
+
+def _cert_kernels() -> Any:
+    """The certified compiled kernels' module (its buffer layout), or None without numba."""
+    try:
+        from esocbf_gym.filter import _certified_kernels
+    except ImportError:
+        return None
+    return _certified_kernels
 
 
 def _chain_params_or_none(model: Any, kernels: bool | None) -> tuple[np.ndarray | None, str | None]:
@@ -406,6 +421,7 @@ class SafetyFilterCore:
         # Per-episode state (cleared in reset).
         self._q_hold: np.ndarray | None = None
         self._warned_start = False
+        self._faults = self._fault_monitor() if cfg.fault_detection else None
 
     # ------------------------------------------------------------------ configuration
     def set_obstacles(self, obstacles: Any) -> None:
@@ -492,7 +508,7 @@ class SafetyFilterCore:
             self._phase = "active"
             self._hold_expired = False
             zeros = np.zeros(self.n)
-            return self._diag(zeros, zeros, None, "reset", 0.0)
+            return self._with_fault(self._diag(zeros, zeros, None, "reset", 0.0), "", q0)
         if self.config.z3_init == "gravity":
             self.observer.reset(q0, z3_init="gravity")
         else:
@@ -509,16 +525,110 @@ class SafetyFilterCore:
         self._phase = "start" if self.config.start not in ("relaxed", "enforce") else "active"
         self._hold_expired = False
         zeros = np.zeros(self.n)
-        return self._diag(zeros, zeros, None, "reset", 0.0)
+        return self._with_fault(self._diag(zeros, zeros, None, "reset", 0.0), "", q0)
 
     def step(self, q: Any, u_nom: Any) -> tuple[np.ndarray, dict[str, Any]]:
         """One control period: the safe torque (n,) N·m for the measurement q ((n,) rad) and the
         nominal torque u_nom ((n,) N·m), and the diagnostics (module table). The observer is
         advanced with (q, u_safe), so u_safe must be what is applied over the period."""
+        mon = self._faults
+        if mon is not None:
+            kind = mon.check(q)
+            if kind:
+                return self._fault_step(kind, u_nom)
+            if mon.nonfinite and not self._finite_action(u_nom):
+                # a nominal fed a NaN reading this episode carries it on (filter/faults.py)
+                u, diag = self._stop_step(q, u_nom)
+                diag["qp_status"] = "invalid_input"
+                if "fallbacks" in diag:  # counted as the fallback it is (the inner step counted its own status)
+                    self._fallbacks[_FALLBACK_INDEX["invalid_input"]] += 1
+                    diag["fallbacks"] = dict(zip(FALLBACK_STATUSES, self._fallbacks.tolist()))
+                return u, self._with_fault(diag, "", q)
         fast = self._fast
         if fast is not None:  # the compiled path; it hands anything unusual to _python_step
-            return fast.step(self, q, u_nom)
-        return self._python_step(q, u_nom)
+            u, diag = fast.step(self, q, u_nom)
+        else:
+            u, diag = self._python_step(q, u_nom)
+        return u, self._with_fault(diag, "", q)
+
+    # ------------------------------------------------------------------ sensor faults (filter/faults.py)
+    def _fault_monitor(self) -> FaultMonitor:
+        """The reading test with v̄ = the robot's velocity limits (or the certified mode's v̄ when
+        the robot states none; no jump test without either) and ε = the stated noise bound."""
+        if self._certified:
+            s = self._cert_setup
+            v = s.v_bar if self._qd_max is None else np.maximum(self._qd_max, s.v_bar)
+            eps = np.broadcast_to(s.eps, (self.n,)).copy()
+            a = np.maximum(s.a_bar, s.qdd_robot)
+            gv = ck.EV_FIELDS.index("gv") if (ck := _cert_kernels()) is not None else None
+
+            def moving() -> np.ndarray:
+                # the stuck test: |ẑ2| − γ_v − ā dt > 2ε/dt with the last step's certified γ_v
+                f = self._fast
+                e_v = f.ev[gv] if f is not None else self._cert.last["gamma_v"]
+                return surely_moving(self.observer.z_hat[1], e_v, a, self.dt, eps)
+
+            return FaultMonitor(self.n, self.dt, v, eps, moving)
+        v = self._qd_max
+        eps = self.config.per_joint("noise_bound", self.n)
+        eps = np.full(self.n, DEFAULT_NOISE_BOUND) if eps is None else eps
+        return FaultMonitor(self.n, self.dt, v, eps)
+
+    def _with_fault(self, diag: dict[str, Any], kind: str, q: Any) -> dict[str, Any]:
+        """diag with the fault keys; an accepted reading q becomes the test's reference."""
+        mon = self._faults
+        if mon is None:
+            diag["fault"], diag["faults"] = "", 0
+            return diag
+        if not kind:
+            if diag["qp_status"] == "reset":
+                mon.reset(q)
+            else:
+                mon.accept(q)
+        diag["fault"], diag["faults"] = kind, mon.episode
+        return diag
+
+    @staticmethod
+    def _finite_action(action: Any) -> bool:
+        try:
+            return bool(np.all(np.isfinite(np.asarray(action, dtype=float))))
+        except (TypeError, ValueError):
+            return False
+
+    def _stop_step(self, q: Any, action: Any) -> tuple[np.ndarray, dict[str, Any]]:
+        """One step of the path in use with the braking torque as the nominal, u_b = G − M·brake_gain·ẑ2
+        (the fallbacks' brake, here at ẑ1): the QP returns the closest torque to it that meets the
+        rows, so the stop keeps the barrier and the joint-limit rows (an unfiltered brake changes the
+        torque at once, by the whole disturbance compensation of the nominal: measured, a one-period
+        brake at 1.4 s tripped the Panda's 10 rad/s² acceleration reflex on joint 3)."""
+        if self._margins is None:
+            raise RuntimeError("call reset(q0) before step()")
+        z = self.observer.z_hat
+        terms = self.model.compute(z[0], z[1])
+        u_b = np.clip(terms.G - terms.M @ (self.config.brake_gain * z[1]), -self.torque_limits, self.torque_limits)
+        fast = self._fast
+        u, diag = fast.step(self, q, u_b) if fast is not None else self._python_step(q, u_b)
+        try:  # the action as received, for the record
+            u_nom = np.asarray(action, dtype=float).reshape(-1)
+            diag["u_nom"] = u_nom.copy() if u_nom.shape == (self.n,) else np.full(self.n, np.nan)
+        except (TypeError, ValueError):
+            diag["u_nom"] = np.full(self.n, np.nan)
+        diag["intervened"] = True
+        if "certified" in diag:
+            diag["certified"] = False  # the stop was not asked for by the nominal, and the bound's premise is broken
+        return u, diag
+
+    def _fault_step(self, kind: str, action: Any) -> tuple[np.ndarray, dict[str, Any]]:
+        """The step of a refused reading: the stop of `_stop_step` with the observer advanced on its
+        own prediction of the measurement (zero innovation) instead of the reading."""
+        if self._margins is None:
+            raise RuntimeError("call reset(q0) before step()")
+        o = self.observer
+        z1 = o.z_hat[0]
+        q_sub = 2.0 * z1 - o.predict_measurement(z1)  # the reading whose z_p (eq. 22; q for the ESO) is ẑ1
+        u, diag = self._stop_step(q_sub, action)
+        diag["qp_status"] = "sensor_fault"
+        return u, self._with_fault(diag, kind, None)
 
     def _python_step(self, q: Any, action: Any) -> tuple[np.ndarray, dict[str, Any]]:
         if self._margins is None:
@@ -735,6 +845,8 @@ class SafetyFilterCore:
                  "q_hold": None if self._q_hold is None else self._q_hold.copy(),
                  "margins": self._margins, "k_peak": self._k_peak, "warned_start": self._warned_start,
                  "fallbacks": self._fallbacks.copy()}
+        if self._faults is not None:
+            state["faults"] = self._faults.state()
         if isinstance(o, PredictiveESO):
             state.update(hist=o._hist.copy(), ptr=o._ptr, zp=o._zp.copy())
         if self._cert is not None:
@@ -855,4 +967,6 @@ def _restore_core(model: Any, obstacles: Any, kwargs: dict[str, Any], state: dic
     core._phase = state["phase"]
     core._hold_expired = state["hold_expired"]
     core._q_hold = state["q_hold"]
+    if "faults" in state and core._faults is not None:
+        core._faults.load(state["faults"])
     return core

@@ -64,8 +64,12 @@ are not finite, the braking torque u = G − M·brake_gain·ẑ2 (clipped; M, G 
 ("fallback_brake"). No solver error escapes mid-episode.
 
 Observations: the filter copies the joint positions of each observation. If they are not n
-finite values, `reset` raises ValueError naming them; `step` returns that observation as the env
-gave it and the next `step` raises the same ValueError before computing any torque from it.
+finite values, `reset` raises ValueError naming them. During an episode a reading that is not n
+finite values, or moves more than physically possible in one period, is refused at the next
+`step` (`esocbf_gym.filter.faults`): that step applies the braking torque (qp_status
+"sensor_fault", info["safety_filter"]["fault"] names the kind, ["faults"] counts them per
+episode) and the observer advances on its own prediction instead of the reading. With
+`FilterConfig.fault_detection=False` that `step` raises ValueError instead.
 
 Example
 -------
@@ -77,7 +81,7 @@ Example
 >>> action, _ = pid.predict(obs)
 >>> obs, reward, terminated, truncated, info = env.step(action)
 >>> sorted(info["safety_filter"])[:3]
-['gamma', 'h_hat', 'hold_expired']
+['fault', 'faults', 'gamma']
 """
 
 from __future__ import annotations
@@ -184,8 +188,10 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
     | h_hat | m² | ĥ(ẑ1) per obstacle (eq. 28) |
     | psi1 | m²/s | ψ1 = ĥ̇ + k1 ĥ per obstacle |
     | gamma | m | the margin m(t) added to every radius (0 in the sound mode, whose robustness is in the rows) |
-    | qp_status | str | unconstrained, fast_path, optimal, relaxed_limits, relaxed, fallback_brake, hold, pass, invalid_input |
+    | qp_status | str | unconstrained, fast_path, optimal, relaxed_limits, relaxed, fallback_brake, hold, pass, invalid_input, sensor_fault |
     | fallbacks | dict | steps of this episode per fallback status (relaxed_limits, relaxed, fallback_brake, invalid_input) |
+    | fault | str | fault kind of the step's reading ("shape", "non_finite", "jump", "stuck"; "" if accepted; filter/faults.py) |
+    | faults | – | readings refused in this episode |
     | solve_time_s | s | time spent in the QP |
     | z_hat | – | observer state (3, n): ẑ1 rad, ẑ2 rad/s, ẑ3 rad/s² |
     | phase | str | "start" or "active" |
