@@ -90,12 +90,14 @@ nav:
       - Defaults for any arm: any_arm.md
       - The core in your own control loop: core_loop.md
       - Training under the filter: training.md
+      - "Learning results": learning.md
       - What the real Franka adds: realrobot.md
       - Whole-arm safety: whole_arm.md
   - Results:
       - Reproducing the paper: paper.md
       - Benchmarks: benchmarks.md
       - Reliability and the campaign: campaign.md
+      - "The certified default: measurements": results/certified/README.md
       - Sweeps on Ray: sweeps.md
   - Troubleshooting: troubleshooting.md
   - API reference:
