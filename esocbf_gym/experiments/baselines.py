@@ -194,6 +194,9 @@ class _HOCBFBaseline(gym.Wrapper):
             "hold_expired": False,
             "t": self._k * self.dt,
             "fallbacks": dict(self._fallbacks),
+            # the true state is read from the simulator: no measurement to refuse
+            "fault": "",
+            "faults": 0,
         }
 
 

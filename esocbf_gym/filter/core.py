@@ -171,7 +171,7 @@ def _cert_kernels() -> Any:
     """The certified compiled kernels' module (its buffer layout), or None without numba."""
     try:
         from esocbf_gym.filter import _certified_kernels
-    except ImportError:
+    except Exception:  # noqa: BLE001 - a broken numba raises OSError, AttributeError, ...: the Python path
         return None
     return _certified_kernels
 
