@@ -205,8 +205,10 @@ def test_interrupted_sweep_resumes_without_redoing_finished_trials(tmp_path, ray
     spec_path.write_text(yaml.safe_dump(_command_spec(commands)))
     out = tmp_path / "out"
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    # SIGINT at its default: a test run started in the background inherits it ignored
     proc = subprocess.Popen([PY, "-m", "esocbf_gym.cli", "sweep", str(spec_path), "--out", str(out), "--num-cpus", "2"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.time() + 120
         while time.time() < deadline and not list((out / "trials" / "cmd").glob("[a-e]/trial.json")):
