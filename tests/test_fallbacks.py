@@ -115,7 +115,52 @@ def test_priority_rows_is_checked():
 
 
 def test_fallback_statuses_are_in_level_order():
-    assert FALLBACK_STATUSES == ("relaxed_limits", "relaxed", "fallback_brake", "invalid_input")
+    assert FALLBACK_STATUSES == ("relaxed_limits", "relaxed_barrier", "relaxed", "fallback_brake", "invalid_input")
+
+
+# ------------------------------------------------------------------------------ the limit rows first
+@pytest.mark.parametrize("solver,api", BACKENDS)
+def test_limits_hard_relaxes_the_barrier_row(solver, api):
+    # the same conflict, the limit class winning: u0 stays at the limit row's 0.2, the barrier row
+    # u0 ≥ 0.5 is violated by 0.3, u1 keeps its nominal
+    qp = _qp(solver, api, 2, 1)
+    r = qp.solve_limits_hard(np.array([0.0, 0.4]), A_CONFLICT, B_CONFLICT)
+    assert r.status == QPStatus.RELAXED_BARRIER
+    np.testing.assert_allclose(r.u, [0.2, 0.4], atol=1e-6)
+    assert r.slack == pytest.approx(0.3, abs=1e-6)
+
+
+@pytest.mark.parametrize("solver,api", BACKENDS)
+def test_limits_hard_with_infeasible_limit_rows_weighs_them_first(solver, api):
+    # the limit row u0 ≥ 1.5 cannot hold in the box [-1, 1]: every row relaxed, the limit row now
+    # weighted (1/LIMIT_SLACK_SCALE)² times the barrier row u0 ≤ 0.2, so u0 goes to the box edge
+    qp = _qp(solver, api, 2, 1)
+    A = np.array([[-1.0, 0.0], [1.0, 0.0]])  # barrier: −u0 ≥ −0.2; limit: u0 ≥ 1.5
+    r = qp.solve_limits_hard(np.zeros(2), A, np.array([-0.2, 1.5]))
+    assert r.status == QPStatus.RELAXED
+    assert r.u[0] == pytest.approx(1.0, abs=1e-6)
+    assert r.u[1] == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("solver,api", [("piqp", "auto"), ("piqp", "qpsolvers")])
+def test_limits_hard_takes_the_exact_projection_when_the_backend_fails(solver, api):
+    qp = _qp(solver, api, 2, 1, fast_path=False)
+
+    def fail(*args, **kwargs):
+        raise RuntimeError("backend down")
+
+    qp.backend.solve_relaxed = fail
+    r = qp.solve_limits_hard(np.array([0.0, 0.4]), A_CONFLICT, B_CONFLICT)
+    assert r.status == QPStatus.RELAXED_BARRIER and r.solver == "ldp"
+    np.testing.assert_allclose(r.u, [0.2, 0.4], atol=1e-6)
+
+
+def test_limits_hard_needs_row_classes_and_finite_input():
+    assert _qp("piqp", "auto", 2, None).solve_limits_hard(np.zeros(2), A_CONFLICT, B_CONFLICT) is None
+    qp = _qp("piqp", "auto", 2, 1)
+    assert qp.solve_limits_hard(np.array([np.nan, 0.0]), A_CONFLICT, B_CONFLICT) is None
+    with pytest.raises(ValueError, match="expected u_nom"):
+        qp.solve_limits_hard(np.zeros(3), A_CONFLICT, B_CONFLICT)
 
 
 # ------------------------------------------------------------------------------ through the filter
@@ -159,3 +204,87 @@ def test_the_filter_counts_each_fallback_per_episode(panda_model, kernels):
         core.reset(q0)
     _, d = core.step(q0, np.zeros(7))
     assert sum(d["fallbacks"].values()) == int(d["qp_status"] in FALLBACK_STATUSES)
+
+
+@pytest.mark.parametrize("kernels", [True, False])
+def test_the_robot_limits_win_over_the_obstacle_rows_when_they_cannot_both_hold(panda_model, kernels):
+    """At rest 20 mm from an obstacle with a 14 ms input delay, the certified rows grow with the
+    bound's start transient until they cannot hold within the enforced joint limits; keeping them
+    exactly (relaxed_limits) would drive joints past the robot's own q̈max (a reflex stop). The
+    filter then keeps the rows built with the robot's limits and relaxes the obstacle rows
+    (relaxed_barrier): every answer accelerates the held arm within q̈max, and each fallback is
+    counted."""
+    from esocbf_gym import SafetyFilterCore
+
+    qdd_max = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    p0 = panda_model.ee_position(q0)
+    radius = 0.03
+    center = p0 + np.array([0.0, 0.0, -1.0]) * (radius + 0.02)  # the surface 20 mm below the point
+    core = SafetyFilterCore(panda_model, [(center, radius)], torque_limits=np.array([87.0] * 4 + [12.0] * 3),
+                            dt=0.001, accel_limits=qdd_max,
+                            velocity_limits=np.array([2.175] * 4 + [2.61] * 3), kernels=kernels, delay=0.014)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        core.reset(q0)
+        g = panda_model.gravity(q0)
+        minv = np.linalg.inv(panda_model.compute(q0, np.zeros(7)).M)
+        seen: dict[str, int] = {}
+        for _ in range(40):
+            u, d = core.step(q0, g)
+            seen[d["qp_status"]] = seen.get(d["qp_status"], 0) + 1
+            assert np.all(np.abs(minv @ (u - g)) <= qdd_max), (d["qp_status"], minv @ (u - g))
+    assert seen.get("relaxed_barrier", 0) > 0, seen
+    for name in FALLBACK_STATUSES:
+        assert d["fallbacks"][name] == seen.get(name, 0), (name, d["fallbacks"], seen)
+
+
+def test_an_approaching_arm_keeps_the_obstacle_rows(panda_model):
+    """`within_robot_limits` relaxes the obstacle rows for the robot's limits only while the arm is
+    not closing in: h₋ + T·min(ḣ, 0) > 0 with ḣ = 2(p − c)ᵀJ v_r; otherwise the level-1 answer
+    stands (a possible reflex stop rather than a relaxed obstacle row)."""
+    from types import SimpleNamespace
+
+    from esocbf_gym import SafetyFilterCore
+    from esocbf_gym.filter.certified_step import RELAX_HORIZON_S, within_robot_limits
+
+    qdd_max = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    t = panda_model.compute(q0, np.zeros(7))
+    center = t.p + np.array([0.0, 0.0, -0.05])
+    core = SafetyFilterCore(panda_model, [(center, 0.03)], torque_limits=np.array([87.0] * 4 + [12.0] * 3), dt=0.001,
+                            accel_limits=qdd_max, velocity_limits=np.array([2.175] * 4 + [2.61] * 3), kernels=False)
+    s = core._cert.s
+    calls = []
+
+    class StubQP:
+        def solve_limits_hard(self, u_nom, A, b):
+            calls.append(b.copy())
+            return SimpleNamespace(status="relaxed_barrier", u=np.zeros(7))
+
+    n = 7
+    A = np.vstack([np.zeros((2, n)), t.Minv, -t.Minv])
+    b = np.zeros(2 + 2 * n)
+    level1 = SimpleNamespace(status="relaxed_limits", u=np.full(7, 80.0))  # far past every q̈max
+    h_lo = np.array([0.05**2 - 0.03**2])
+    # the velocity that moves the point straight at the obstacle's centre at 0.5 m/s
+    v_in = np.linalg.lstsq(t.J, np.array([0.0, 0.0, -0.5]), rcond=None)[0]
+    hd = 2.0 * (t.p - center) @ (t.J @ v_in)
+    assert h_lo[0] + RELAX_HORIZON_S * hd < 0  # it would reach the obstacle within the horizon
+    args = (t.p, t.J, center[None, :], t.Minv, np.zeros(n))
+    rest = (np.full(n, 0.1), np.full(n, 1e-4), np.full(n, 5.0), q0)
+    out = within_robot_limits(StubQP(), s, level1, np.zeros(n), A, b, h_lo, *args, v_in, *rest)
+    assert out is level1 and not calls
+    out = within_robot_limits(StubQP(), s, level1, np.zeros(n), A, b, h_lo, *args, -v_in, *rest)
+    assert out.status == "relaxed_barrier" and len(calls) == 1
+    # the robot-limit rows replace the enforced ones: wider than ā by q̈max − ā where neither
+    # the velocity nor the position rows bind (at rest, mid-range)
+    lo = calls[0][2:2 + n]
+    assert np.all(lo < 0) and np.all(-lo <= qdd_max)
+    # an answer already within the robot's limits is kept as it is
+    # (holding the arm at rest: u = G with the disturbance estimate d_r = −M⁻¹G of the paper's Δd)
+    calm = SimpleNamespace(status="relaxed_limits", u=t.G.copy())
+    held = (t.p, t.J, center[None, :], t.Minv, -t.Minv @ t.G)
+    assert within_robot_limits(StubQP(), s, calm, np.zeros(n), A, b, h_lo, *held, np.zeros(n), *rest) is calm

@@ -455,7 +455,8 @@ def test_wrong_shapes_raise_value_error():
 
 def test_statuses_are_the_documented_strings():
     assert set(QP_STATUSES) == {
-        "unconstrained", "optimal", "fast_path", "relaxed_limits", "relaxed", "fallback_brake", "invalid_input"
+        "unconstrained", "optimal", "fast_path", "relaxed_limits", "relaxed_barrier", "relaxed",
+        "fallback_brake", "invalid_input"
     }  # fmt: skip
 
 

@@ -17,6 +17,10 @@ from typing import Any
 import numpy as np
 
 from esocbf_gym.filter import _certified_kernels as ck
+from esocbf_gym.filter.certified_step import within_robot_limits
+
+#: the ev rows `within_robot_limits` reads, in its argument order
+_EV_LIMITS = tuple(ck.EV_FIELDS.index(f) for f in ("d_r", "v_r", "e_v", "e_q", "margin_a", "q_r"))
 
 __all__ = ["CertifiedFastStep"]
 
@@ -278,8 +282,14 @@ class CertifiedFastStep:
             if st < 3:
                 status = _QP_STATUS[st]
             else:  # deferred: the filter's own SafetyQP (PIQP, relaxation, brake)
-                res = (core.qp.solve(u_nom, self.A, self.b, brake=self.brake) if self.pairs is None
-                       else self.pairs.solve(core.qp, u_nom, self.A, self.b, self.brake, limits_first=True))
+                if self.pairs is None:
+                    res = core.qp.solve(u_nom, self.A, self.b, brake=self.brake)
+                    ev = self.ev
+                    tr = self.rt if self.cert.s.L else self.mt  # the model terms at the row configuration
+                    res = within_robot_limits(core.qp, self.cert.s, res, u_nom, self.A, self.b, self.h, tr[5], tr[6],
+                                              self.centers, tr[2], *(ev[i] for i in _EV_LIMITS))
+                else:
+                    res = self.pairs.solve(core.qp, u_nom, self.A, self.b, self.brake, limits_first=True)
                 np.copyto(self.u, res.u)
                 status = res.status
         solve_time = time.perf_counter() - t0

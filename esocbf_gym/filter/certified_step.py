@@ -98,6 +98,59 @@ def resolve_assumptions(cfg: FilterConfig, tau: np.ndarray) -> dict[str, np.ndar
             "initial_acceleration": a0}
 
 
+#: s: the obstacle rows may be relaxed for the robot's limits only while the worst-case approach
+#: of now cannot reach an obstacle within this time (`within_robot_limits`)
+RELAX_HORIZON_S = 0.05
+
+#: the fallbacks whose answer may leave the joint-limit rows (`within_robot_limits`)
+_LEAVES_LIMITS = frozenset(("relaxed_limits", "relaxed", "fallback_brake"))
+
+
+def within_robot_limits(qp: Any, s: "CertifiedSetup", res: Any, u_nom: np.ndarray, A: np.ndarray, b: np.ndarray,
+                        h_lo: np.ndarray, p: np.ndarray, J: np.ndarray, centers: np.ndarray, Mr: np.ndarray,
+                        d_r: np.ndarray, v_r: np.ndarray,
+                        e_v: np.ndarray, e_q: np.ndarray, margin_a: np.ndarray, q_r: np.ndarray) -> Any:
+    """The fallback level between ``relaxed_limits`` and ``relaxed`` (safety.qp.SafetyQP.solve_limits_hard).
+
+    When the rows conflict, ``relaxed_limits`` keeps the obstacle rows and violates the enforced
+    joint limits (accel_limit_scale·q̈max, velocity_limit_scale·q̇max) by the least amount, which can
+    take a joint past the robot's own limits: a reflex stop. If its answer (or that of a deeper
+    level) leaves the rows built with the robot's limits q̈max, q̇max themselves (same margins,
+    `robust.certified_limit_bounds`), the step is solved again with those rows as constraints and
+    the obstacle rows relaxed (status ``"relaxed_barrier"``): the arm stays within what the robot
+    accepts, and the obstacle rows are violated by the least amount the robot's limits force.
+    The step then carries no obstacle guarantee (it had none to give: the rows could not hold
+    within the robot's limits); it is counted as a fallback.
+
+    It is taken only while the arm is not closing in on an obstacle: no obstacle with ḣ < 0 and
+    h₋ + T·ḣ ≤ 0, h₋ being the rows' certified lower bound of h at the row time (m²), ḣ = 2(p − c)ᵀJ v_r
+    its rate at the row's velocity estimate (m²/s; p, J at the row configuration) and
+    T = RELAX_HORIZON_S. An arm that would reach an obstacle within T at its present speed keeps the
+    obstacle rows exact (level 1), at the price of a possible reflex stop; an arm at rest or moving
+    away (also one that starts too close for the rows to hold) keeps within the robot's limits: a
+    choice between two fallbacks, neither of which carries the theorem. Returns `res` unchanged
+    otherwise."""
+    if res.status not in _LEAVES_LIMITS:
+        return res
+    if h_lo.size:
+        hd = 2.0 * ((p[None, :] - centers) @ (J @ v_r))
+        if bool(np.any((hd < 0.0) & (h_lo + RELAX_HORIZON_S * hd <= 0.0))):
+            return res
+    n = s.n
+    lo, hi, _ = certified_limit_bounds(d_r, v_r, e_v, margin_a, s.qdd_robot, s.qd_robot, s.k_v, s.dt,
+                                       ACCEL_ROOM * s.qdd_robot, q_r, e_q, s.q_lo, s.q_hi, s.k_v)
+    acc = Mr @ res.u
+    tol = 1e-9 * (1.0 + np.abs(acc))
+    if bool(np.all(acc >= lo - tol)) and bool(np.all(acc <= hi + tol)):
+        return res
+    K = A.shape[0] - 2 * n
+    b2 = b.copy()
+    b2[K:K + n] = lo
+    b2[K + n:] = -hi
+    alt = qp.solve_limits_hard(u_nom, A, b2)
+    return res if alt is None else alt
+
+
 class CertifiedSetup:
     """Everything the certified mode fixes at construction: limits, assumptions, the model's bounds
     over the joint box, ω, the window, and the checks of the assumptions against the model (a
@@ -144,6 +197,7 @@ class CertifiedSetup:
         self.beta = cfg.beta
         self.discretization = cfg.discretization
         self.qdd_robot = qdd
+        self.qd_robot = qd
         # ā: the accelerations the rows keep the true arm within. Start from accel_limit_scale·q̈max;
         # where the steady uncertainty of q̈ at rest (the margin) leaves less than ACCEL_ROOM·q̈max of
         # it to the estimate, raise ā to margin + ACCEL_ROOM·q̈max (a certified bound must be finite;
@@ -499,7 +553,12 @@ class CertifiedStep:
         elif self.braking:
             u, status = brake, "monitor_brake"
         else:
-            res = core.qp.solve(u_nom, A, b, brake=brake) if pairs is None else pairs.solve(core.qp, u_nom, A, b, brake)
+            if pairs is None:
+                res = core.qp.solve(u_nom, A, b, brake=brake)
+                res = within_robot_limits(core.qp, s, res, u_nom, A, b, rows.h_hat, rterms.p, rterms.J, core.centers,
+                                          Mr, d_r, v_r, e.velocity, e.position, margin_a, q_r)
+            else:
+                res = pairs.solve(core.qp, u_nom, A, b, brake)
             u, status = res.u, res.status
         solve_time = time.perf_counter() - t0
         u = np.array(u, dtype=float)

@@ -69,7 +69,10 @@ Fallbacks
 An infeasible QP is re-solved with slacks on the joint-limit rows only (status "relaxed_limits": the
 obstacle rows still hold), then on every row with the obstacle rows weighted first ("relaxed"); if that fails too, or the inputs
 are not finite, the braking torque u = G − M·brake_gain·ẑ2 (clipped; M, G as in step 2) is applied
-("fallback_brake"). No solver error escapes mid-episode.
+("fallback_brake"). In the certified mode (end-effector point), an answer of those levels that would take
+a joint past the robot's own q̈max or q̇max (a reflex stop) is replaced by one that keeps the rows built with
+those limits and relaxes the obstacle rows instead ("relaxed_barrier"; docs/certified.md, Fallbacks).
+No solver error escapes mid-episode.
 
 Observations: the filter copies the joint positions of each observation. If they are not n
 finite values, `reset` raises ValueError naming them. During an episode a reading that is not n
@@ -202,8 +205,8 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
     | h_hat | m² | ĥ(ẑ1) per obstacle (eq. 28) |
     | psi1 | m²/s | ψ1 = ĥ̇ + k1 ĥ per obstacle |
     | gamma | m | the margin m(t) added to every radius (0 in the sound mode, whose robustness is in the rows) |
-    | qp_status | str | unconstrained, fast_path, optimal, relaxed_limits, relaxed, fallback_brake, hold, pass, invalid_input, sensor_fault |
-    | fallbacks | dict | steps of this episode per fallback status (relaxed_limits, relaxed, fallback_brake, invalid_input) |
+    | qp_status | str | unconstrained, fast_path, optimal, relaxed_limits, relaxed_barrier, relaxed, fallback_brake, hold, pass, invalid_input, sensor_fault |
+    | fallbacks | dict | steps of this episode per fallback status (relaxed_limits, relaxed_barrier, relaxed, fallback_brake, invalid_input) |
     | fault | str | fault kind of the step's reading ("shape", "non_finite", "jump", "stuck"; "" if accepted; filter/faults.py) |
     | faults | – | readings refused in this episode |
     | solve_time_s | s | time spent in the QP |

@@ -39,6 +39,11 @@ Solve order of :meth:`SafetyQP.solve` (each step only when the previous one does
 5. ``"fallback_brake"`` — even that failed (exception or NaN): the caller's braking torque
    (e.g. ``−K_d ẑ2 + Ĝ``), clipped to the box.
 
+The caller may add a level between 4a and 4b with :meth:`SafetyQP.solve_limits_hard`: the
+barrier rows get the slacks and the limit rows (possibly wider ones, e.g. the robot's own
+limits instead of the enforced ones) are constraints, status ``"relaxed_barrier"``. The
+certified filter takes it when the answer of 4a would drive a joint past the robot's limits.
+
 Every step that leaves the exact problem (4a, 4b, 5, and invalid input) has one of the
 :data:`FALLBACK_STATUSES`; the filter counts each per episode.
 
@@ -117,6 +122,7 @@ class QPStatus:
     FAST_PATH = "fast_path"
     OPTIMAL = "optimal"
     RELAXED_LIMITS = "relaxed_limits"
+    RELAXED_BARRIER = "relaxed_barrier"
     RELAXED = "relaxed"
     FALLBACK_BRAKE = "fallback_brake"
     INVALID_INPUT = "invalid_input"
@@ -127,6 +133,7 @@ QP_STATUSES: tuple[str, ...] = (
     QPStatus.FAST_PATH,
     QPStatus.OPTIMAL,
     QPStatus.RELAXED_LIMITS,
+    QPStatus.RELAXED_BARRIER,
     QPStatus.RELAXED,
     QPStatus.FALLBACK_BRAKE,
     QPStatus.INVALID_INPUT,
@@ -135,6 +142,7 @@ QP_STATUSES: tuple[str, ...] = (
 #: the statuses of a step that left the exact problem, in the order of the fallback levels
 FALLBACK_STATUSES: tuple[str, ...] = (
     QPStatus.RELAXED_LIMITS,
+    QPStatus.RELAXED_BARRIER,
     QPStatus.RELAXED,
     QPStatus.FALLBACK_BRAKE,
     QPStatus.INVALID_INPUT,
@@ -426,6 +434,73 @@ class SafetyQP:
         )
 
     __call__ = solve
+
+    def _exact_backend(self) -> QPBackend:
+        """The built-in exact (LDP) backend for this problem's size and box, made on first use."""
+        be = getattr(self, "_exact", None)
+        if be is None:
+            be = self._exact = make_backend("exact", self.n, self.n_rows, self.lb, self.ub, self.slack_weight)
+        return be
+
+    def solve_limits_hard(self, u_nom: ArrayLike, A: ArrayLike, b: ArrayLike) -> QPResult | None:
+        """The levels for rows whose limit class must win (the caller's limit rows are the
+        robot's own limits): the limit rows (those after ``priority_rows``) are constraints and
+        the barrier rows get slacks, their violations in N·m as in 4a,
+
+        ``min ‖u − u_nom‖² + w‖s‖²  s.t.  A_B u + s ≥ b_B,  A_L u ≥ b_L,  s ≥ 0,  lb ≤ u ≤ ub``,
+
+        status ``"relaxed_barrier"``; when the limit rows themselves conflict with the box, the
+        all-slack problem of 4b with the classes' weights swapped (a limit row's violation costs
+        (1/LIMIT_SLACK_SCALE)² times a barrier row's), status ``"relaxed"``. None when the
+        SafetyQP has no row classes, the input is not finite, or no backend answers. Never
+        raises for a solver failure."""
+        t_start = time.perf_counter()
+        if self._hard is None:
+            return None
+        u_nom = np.asarray(u_nom, dtype=float)
+        A = np.asarray(A, dtype=float)
+        b = np.asarray(b, dtype=float)
+        if u_nom.shape != (self.n,) or A.shape != (self.n_rows, self.n) or b.shape != (self.n_rows,):
+            raise ValueError(f"expected u_nom {(self.n,)}, A {(self.n_rows, self.n)}, b {(self.n_rows,)}; "
+                             f"got {u_nom.shape}, {A.shape}, {b.shape}")
+        if not math.isfinite(float(u_nom.sum()) + float(A.sum()) + float(b.sum())):
+            return None
+        limits = ~self._hard
+        rs = _row_scale(A, b, self._span)
+        norms = np.sqrt(np.einsum("ij,ij->i", A, A))
+        inv = np.divide(1.0, norms, out=np.zeros_like(norms), where=norms > 0)
+        np.maximum(u_nom, self.lb, out=self._uc)
+        np.minimum(self._uc, self.ub, out=self._uc)
+        An, bn = A * inv[:, None], b * inv
+        if not bool((_rows_box_max(A[limits], self.lb, self.ub) - b[limits] < -rs[limits] * self.feas_tol).any()):
+            ans = self._relaxed_any(u_nom, An, bn, limits, A, b, rs)
+            if ans is not None:
+                return self._result(ans[0], QPStatus.RELAXED_BARRIER, ans[2], ans[1], u_nom, A @ ans[0] - b, rs,
+                                    t_start, "barrier rows relaxed within the limit rows")
+        sc = np.where(limits, 1.0, LIMIT_SLACK_SCALE)
+        ans = self._relaxed_any(u_nom, An * sc[:, None], bn * sc, None, A, b, rs)
+        if ans is None:
+            return None
+        return self._result(ans[0], QPStatus.RELAXED, ans[2], ans[1], u_nom, A @ ans[0] - b, rs, t_start,
+                            "every row relaxed, the limit rows first in weight")
+
+    def _relaxed_any(self, u_nom: FloatArray, An: FloatArray, bn: FloatArray, hard: NDArray[np.bool_] | None,
+                     A: FloatArray, b: FloatArray, rs: FloatArray) -> tuple[FloatArray, int | None, str] | None:
+        """(u, iterations, solver) of the slack problem on the normalised rows, from the configured
+        backend or else the exact projection (LDP): the limit rows can form a narrow band in u
+        (lo ≤ M⁻¹u ≤ hi), where an interior-point solver may call a feasible problem infeasible.
+        ``hard`` rows must hold to ``accept_tol``."""
+        for be in (self.backend, self._exact_backend()):
+            try:
+                ans = be.solve_relaxed(u_nom, An, bn, self._uc, hard)
+            except Exception:  # backend bugs must not end an episode
+                continue
+            if ans.u is None or not math.isfinite(float(ans.u.sum())):
+                continue
+            if hard is not None and not ((A[hard] @ ans.u - b[hard]) >= -self.accept_tol * rs[hard]).all():
+                continue
+            return ans.u, ans.iterations, be.name
+        return None
 
     # ---------------------------------------------------------------------------- paths
     def _fast(
