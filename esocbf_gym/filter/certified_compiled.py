@@ -286,7 +286,7 @@ class CertifiedFastStep:
                     res = core.qp.solve(u_nom, self.A, self.b, brake=self.brake)
                     ev = self.ev
                     tr = self.rt if self.cert.s.L else self.mt  # the model terms at the row configuration
-                    res = within_robot_limits(core.qp, self.cert.s, res, u_nom, self.A, self.b, self.h, tr[5], tr[6],
+                    res = within_robot_limits(core.qp, self.cert.s, res, self.brake, self.A, self.b, self.h, tr[5], tr[6],
                                               self.centers, tr[2], *(ev[i] for i in _EV_LIMITS))
                 else:
                     res = self.pairs.solve(core.qp, u_nom, self.A, self.b, self.brake, limits_first=True)

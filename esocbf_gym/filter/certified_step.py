@@ -106,7 +106,7 @@ RELAX_HORIZON_S = 0.05
 _LEAVES_LIMITS = frozenset(("relaxed_limits", "relaxed", "fallback_brake"))
 
 
-def within_robot_limits(qp: Any, s: "CertifiedSetup", res: Any, u_nom: np.ndarray, A: np.ndarray, b: np.ndarray,
+def within_robot_limits(qp: Any, s: "CertifiedSetup", res: Any, brake: np.ndarray, A: np.ndarray, b: np.ndarray,
                         h_lo: np.ndarray, p: np.ndarray, J: np.ndarray, centers: np.ndarray, Mr: np.ndarray,
                         d_r: np.ndarray, v_r: np.ndarray,
                         e_v: np.ndarray, e_q: np.ndarray, margin_a: np.ndarray, q_r: np.ndarray) -> Any:
@@ -118,7 +118,10 @@ def within_robot_limits(qp: Any, s: "CertifiedSetup", res: Any, u_nom: np.ndarra
     level) leaves the rows built with the robot's limits q̈max, q̇max themselves (same margins,
     `robust.certified_limit_bounds`), the step is solved again with those rows as constraints and
     the obstacle rows relaxed (status ``"relaxed_barrier"``): the arm stays within what the robot
-    accepts, and the obstacle rows are violated by the least amount the robot's limits force.
+    accepts, the obstacle rows are violated by the least amount the robot's limits force, and what
+    freedom is left goes to the braking torque `brake` (N·m), not to the nominal: a stop within the
+    robot's limits until the rows can hold again (following the nominal with rows that cannot hold
+    would let it drive the arm where the uncertainty, and so the conflict, only grows).
     The step then carries no obstacle guarantee (it had none to give: the rows could not hold
     within the robot's limits); it is counted as a fallback.
 
@@ -147,7 +150,7 @@ def within_robot_limits(qp: Any, s: "CertifiedSetup", res: Any, u_nom: np.ndarra
     b2 = b.copy()
     b2[K:K + n] = lo
     b2[K + n:] = -hi
-    alt = qp.solve_limits_hard(u_nom, A, b2)
+    alt = qp.solve_limits_hard(brake, A, b2)
     return res if alt is None else alt
 
 
@@ -555,7 +558,7 @@ class CertifiedStep:
         else:
             if pairs is None:
                 res = core.qp.solve(u_nom, A, b, brake=brake)
-                res = within_robot_limits(core.qp, s, res, u_nom, A, b, rows.h_hat, rterms.p, rterms.J, core.centers,
+                res = within_robot_limits(core.qp, s, res, brake, A, b, rows.h_hat, rterms.p, rterms.J, core.centers,
                                           Mr, d_r, v_r, e.velocity, e.position, margin_a, q_r)
             else:
                 res = pairs.solve(core.qp, u_nom, A, b, brake)
