@@ -36,9 +36,11 @@ Why these barriers
 * Moving sphere: the static sphere with a known centre trajectory; ``speed_bound`` and
   ``accel_bound`` bound |ċ| and |c̈| (for pruning far pairs and for certified margins).
 
-The current filter (`esocbf_gym.filter`) reads static spheres only: `Obstacle` keeps the
-``center``/``radius`` attributes it reads, while the other classes deliberately have neither, so
-that handing them to it fails with a clear error instead of being read as a sphere.
+The filter (`esocbf_gym.filter`) reads every kind: a static sphere and the end-effector point
+take the paper's rows (`Obstacle` keeps the ``center``/``radius`` attributes they read); a plane,
+a box or a moving sphere — or any obstacle with the arm's collision spheres — takes the pair rows
+of `esocbf_gym.safety.pair_rows` (docs/whole_arm.md). The other classes deliberately have no
+``center``/``radius``, so that nothing reads them as a static sphere by mistake.
 """
 
 from __future__ import annotations

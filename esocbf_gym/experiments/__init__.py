@@ -8,6 +8,7 @@
 | `baselines` | the comparison filters (oracle CBF, finite-difference HOCBF, ...) |
 | `evaluation` | `rollout` and its episode statistics |
 | `cli_args` | what the sub-commands share on the command line: range-checked argument types, `UsageError`, one-line error reports, `OutputGuard` |
+| `strict` | what the strict YAML spec loaders share (campaign, sweep): `SpecError` and the key, name and number checks |
 | `campaign` | randomized episodes from a stated envelope, every filter against every nominal (`esocbf-gym campaign`) |
 | `sweep/` | sweeps on Ray (`esocbf-gym sweep`): `spec` (strict YAML of trial groups), `trials` (one trial, atomically in its folder), `runner` (Ray tasks, retries, resume), `aggregate` (compare tables, campaign figures), `command` |
 | `tune` | Ray Tune search of the filter's parameters for an environment (`esocbf-gym tune`) |

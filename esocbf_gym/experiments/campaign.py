@@ -121,6 +121,7 @@ from typing import Any, Callable
 import numpy as np
 
 from esocbf_gym.presets import path as preset_path
+from esocbf_gym.experiments.strict import SpecError, check_mapping, check_name, check_number
 
 __all__ = [
     "SpecError",
@@ -164,24 +165,15 @@ _FILTER_TYPES = ("none", "default", "config", "baseline")
 _FALLBACK_CLASSES = ("relaxed_limits", "relaxed", "fallback_brake", "invalid_input")
 _PAPER_F_DIS = (6.0, 6.0, 6.0, 6.0, 2.0, 2.0, 2.0)
 _PAPER_OVERSHOOT = 0.10  # m: PandaObstacle-v0's reference_overshoot default (the paper's path)
-_NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 
 # Independent random streams per quantity (see the module docstring: sets stay paired).
 _STREAM_OBSTACLE, _STREAM_TIMING, _STREAM_DISTURBANCE, _STREAM_DELAY, _STREAM_NOISE, _STREAM_SEEDS = range(1, 7)
 
 
-class SpecError(ValueError):
-    """A campaign spec or command-line selection is malformed; the message names the key."""
-
-
 # ============================================================================================ spec
-def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SpecError(f"{where} must be a number, got {value!r}")
-    x = float(value)
-    if math.isnan(x):
-        raise SpecError(f"{where} must be a number, got NaN")
-    return x
+_number = check_number
+_mapping = check_mapping
+_name = check_name
 
 
 def _check_min(x: float, where: str, minimum: float | None, strict: bool) -> None:
@@ -197,21 +189,6 @@ def _finite(value: Any, where: str, *, minimum: float | None = None, strict: boo
         raise SpecError(f"{where} must be finite, got {x}")
     _check_min(x, where, minimum, strict)
     return x
-
-
-def _mapping(data: Any, where: str, allowed: Sequence[str]) -> Mapping[str, Any]:
-    if not isinstance(data, Mapping):
-        raise SpecError(f"{where} must be a mapping, got {type(data).__name__}")
-    for key in data:
-        if key not in allowed:
-            raise SpecError(f"{where}: unknown key {key!r} (known keys: {', '.join(allowed)})")
-    return data
-
-
-def _name(value: Any, where: str) -> str:
-    if not isinstance(value, str) or not value or not set(value) <= _NAME_CHARS:
-        raise SpecError(f"{where} must be a name of letters, digits, '_' or '-', got {value!r}")
-    return value
 
 
 def _names(value: Any, where: str) -> tuple[str, ...]:

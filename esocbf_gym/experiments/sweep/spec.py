@@ -67,6 +67,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from esocbf_gym.experiments.strict import SpecError, check_mapping, check_name
+
 __all__ = [
     "SpecError",
     "Trial",
@@ -82,7 +84,6 @@ __all__ = [
 ]
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
-_NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
 GROUP_TYPES = ("train", "campaign", "reproduce", "command")
 _ALGOS = ("ppo", "sac")
 _FILTERS = ("none", "eso-cbf")
@@ -95,37 +96,12 @@ _TRAIN_OPTIONS = {
 _COMPARE_KEYS = ("episodes", "eval_seed", "pid", "plots", "max_steps")
 
 
-class SpecError(ValueError):
-    """A sweep spec or a sweep's options are malformed; the message names the key. ``argument`` is
-    the command-line argument it is about (the spec file unless the message starts with an option)."""
-
-    @property
-    def argument(self) -> str:
-        msg = str(self)
-        if msg.startswith("--"):
-            return msg.split(" ", 1)[0].rstrip(":")
-        return "SPEC.yaml"
-
-    @property
-    def message(self) -> str:
-        msg = str(self)
-        return msg.split(" ", 1)[1].lstrip(": ") if msg.startswith("--") and " " in msg else msg
-
-
 # ------------------------------------------------------------------------------------ checks
-def _mapping(data: Any, where: str, allowed: Sequence[str]) -> Mapping[str, Any]:
-    if not isinstance(data, Mapping):
-        raise SpecError(f"{where} must be a mapping, got {type(data).__name__}")
-    for key in data:
-        if key not in allowed:
-            raise SpecError(f"{where}: unknown key {key!r} (known keys: {', '.join(allowed)})")
-    return data
+_mapping = check_mapping
 
 
 def _name(value: Any, where: str) -> str:
-    if not isinstance(value, str) or not value or not set(value) <= _NAME_CHARS or value.startswith("."):
-        raise SpecError(f"{where} must be a name of letters, digits, '_', '-' or '.', got {value!r}")
-    return value
+    return check_name(value, where, dots=True)
 
 
 def _whole(value: Any, where: str, minimum: int = 0) -> int:
