@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 from gymnasium.envs.registration import register, registry
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 _ENVS = {
     "esocbf_gym/PandaObstacle-v0": "esocbf_gym.envs.panda_obstacle:PandaObstacleEnv",
