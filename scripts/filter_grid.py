@@ -1,5 +1,6 @@
-"""Issue 4's table: the paper scenario (PandaObstacle-v0, PID nominal) for every (ω_i, δ_j) of
-section VI with the paper margin, the sound preset, and the delayed case with the PESO.
+"""The paper scenario (PandaObstacle-v0, PID nominal) for every (ω_i, δ_j) of section VI with the
+paper margin (`config.PAPER_PRESET`), the sound preset, the delayed case with the PESO, and the
+library's default (the certified mode) with and without the delay.
 
     python scripts/filter_grid.py [--out docs/results/filter_grid.md]
 """
@@ -13,7 +14,7 @@ import gymnasium as gym
 import esocbf_gym  # noqa: F401
 from esocbf_gym import ESOCBFSafetyFilter, FilterConfig
 from esocbf_gym.agents import PIDController
-from esocbf_gym.filter.config import SOUND_PRESET
+from esocbf_gym.filter.config import PAPER_PRESET, SOUND_PRESET
 from esocbf_gym.experiments.evaluation import rollout
 from esocbf_gym.io import atomic_write_text
 
@@ -26,9 +27,12 @@ def cases():
     for i, om in enumerate(OMEGAS):
         for j, (d, big, small) in enumerate(DELTAS):
             yield (f"paper ω{i + 1} δ{j + 1}", {"torque_limits": [big] * 4 + [small] * 3},
-                   FilterConfig(omega=om, delta=d))
+                   FilterConfig.from_dict({**PAPER_PRESET, "omega": om, "delta": d}))
     yield "sound preset (ω=200, δ_d=200)", {}, FilterConfig.from_dict(SOUND_PRESET)
-    yield "paper PESO ω1 δ1, l_p = 15 ms", {"action_delay": 0.015}, FilterConfig(omega=PESO_OMEGA1)
+    yield ("paper PESO ω1 δ1, l_p = 15 ms", {"action_delay": 0.015},
+           FilterConfig.from_dict({**PAPER_PRESET, "omega": PESO_OMEGA1}))
+    yield "default (certified)", {}, FilterConfig()
+    yield "default (certified), l_p = 15 ms", {"action_delay": 0.015}, FilterConfig()
     yield "unfiltered", {}, None
     yield "unfiltered, l_p = 15 ms", {"action_delay": 0.015}, None
 

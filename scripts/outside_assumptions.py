@@ -1,4 +1,4 @@
-"""What happens outside the filter's assumptions (issue 4): a disturbance larger than δ allows,
+"""What happens outside the filter's assumptions: a disturbance larger than δ allows,
 a delay longer than the PESO assumes, joint-position noise. PandaObstacle-v0, PID nominal.
 
     python scripts/outside_assumptions.py

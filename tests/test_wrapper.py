@@ -1,5 +1,5 @@
 """ESOCBFSafetyFilter: construction, info contract, input handling, episode state, and the
-paper scenario's safety claims (issue 4)."""
+paper scenario's safety claims."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Baseline safety filters for the paper's experiment (issue 5): what the ESO-CBF is compared with.
+"""Baseline safety filters for the paper's experiment: what the ESO-CBF is compared with.
 
 The paper's claim (section VI) is that the observer — estimates of q̇ and Δd plus the margin of
 its error bound — is what makes the HOCBF-QP safe on a robot with an uncertain model and no
