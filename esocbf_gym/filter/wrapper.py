@@ -173,6 +173,9 @@ def _check_model_against_env(robot_model: RobotModel, env: gym.Env) -> Any:
 class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Filters a torque action into the closest safe torque (paper eqs. 11, 21, 28).
 
+    The filter itself is ``self.core`` (`SafetyFilterCore`); its ``observer``, ``config``,
+    ``model``, ``qp``, ``barrier``, ``kernels`` … are readable here too.
+
     Parameters
     ----------
     env : a Gymnasium env whose action is joint torque in N·m. The project's envs expose
@@ -191,9 +194,6 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         point only) or "arm"; with spheres, or an obstacle that is not a static sphere, every
         (sphere, obstacle) pair gets rows (`esocbf_gym.safety.pair_rows`, docs/whole_arm.md).
     **overrides : FilterConfig fields.
-
-    The filter itself is ``self.core`` (`SafetyFilterCore`); its ``observer``, ``config``,
-    ``model``, ``qp``, ``barrier``, ``kernels`` … are readable here too.
 
     `info["safety_filter"]` (every step and at reset)
     -------------------------------------------------
