@@ -412,3 +412,19 @@ def test_cli_bad_argument_exits_2_with_one_line(tmp_path, capsys):
     rc = main(["campaign", "--spec", str(spec_path), "--out", str(tmp_path / "o"), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "unknown key 'episodez'" in err[0]
+
+
+@pytest.mark.slow
+def test_the_default_on_20_episodes_of_the_envelope(tmp_path):
+    """The first 20 episodes of the packaged envelope (delays 0–15 ms, PID): the default filter has
+    no violating episode, no crash and no reflex stop (the 500-episode figures:
+    docs/results/certified/README.md)."""
+    from esocbf_gym.cli import main
+
+    out = tmp_path / "envelope20"
+    rc = main(["campaign", "--episodes", "20", "--sets", "envelope", "--filters", "default", "--nominals", "pid",
+               "--workers", "2", "--out", str(out), "--quiet"])
+    assert rc == 0
+    (row,) = json.loads((out / "figures.json").read_text())["figures"]
+    assert row["episodes"] == 20 and row["completed"] == 20, row
+    assert row["violating_episodes"] == 0 and row["crashes"] == 0 and row["reflex_stops"] == 0, row

@@ -342,9 +342,28 @@ filters:
       on_assumption_violation: inflate
       envelope_samples: 192
       envelope_safety_factor: 0.25
+      fault_detection: true
+      derivation:
+      - "disturbance_bound: [9.0, 9.0, 9.0, 9.0, 3.0, 3.0, 3.0] N\xB7m: min(0.25 \xD7\
+        \ the torque limits [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0] N\xB7m, 9 N\xB7\
+        m)"
+      - "disturbance_rate: [72.0, 72.0, 72.0, 72.0, 24.0, 24.0, 24.0] N\xB7m/s: 8/s\
+        \ \xD7 the disturbance bound (it may switch on within 0.125 s)"
+      - "noise_bound: [5e-05, 5e-05, 5e-05, 5e-05, 5e-05, 5e-05, 5e-05] rad: the default\
+        \ 5e-05 rad (5\u03C3 of 1e-5 rad Gaussian position noise)"
+      - "enforced joint limits: |q\u0307| \u2264 [1.9575, 1.9575, 1.9575, 1.9575,\
+        \ 2.349, 2.349, 2.349] rad/s (velocity_limit_scale \xD7 the velocity limits),\
+        \ |q\u0308| \u2264 [12.0, 6.2379, 11.349, 10.0, 12.0, 16.0, 16.0] rad/s\xB2\
+        \ (accel_limit_scale \xD7 the acceleration limits, raised where the uncertainty\
+        \ of q\u0308 at rest leaves less room)"
+      - "omega: [217.51, 200.14, 256.91, 217.51, 217.51, 217.51, 217.51] rad/s: estimation.certified.derive_omega\
+        \ for dt = 0.001 s, the rate of \u0394d at rest [302.74, 205.28, 494.59, 293.94,\
+        \ 298.28, 288.56, 246.74] rad/s\xB3 (the disturbance rate through M\u207B\xB9\
+        , median over the joint box), the enforced accelerations and the noise bound,\
+        \ |q\u0307 \u2212 \u1E912| weighted by k1 + k2 = 120 s"
   sound:
     type: config
-    source: /work/wt-lead/esocbf_gym/presets/campaigns/../sound.yaml
+    source: /work/main/esocbf_gym/presets/campaigns/../sound.yaml
     config:
       omega:
       - 200.0
@@ -388,6 +407,8 @@ filters:
       on_assumption_violation: inflate
       envelope_samples: 192
       envelope_safety_factor: 0.25
+      fault_detection: true
+      derivation: null
   oracle:
     type: baseline
     source: baseline hocbf_oracle
