@@ -289,12 +289,14 @@ class SafetyFilterCore:
         delay_prefill: Sequence[float] | np.ndarray | None = None,
         collision_spheres: Any = None,
         time_origin: float = 0.0,
+        self_collision_pairs: Any = None,
         **overrides: Any,
     ) -> None:
         self._st = _StepState()
         # whole-arm rows (safety.pair_rows): the spheres protected instead of the end-effector point,
-        # and the time of step 0 for moving obstacles
+        # and the time of step 0 for moving obstacles; self pairs (safety.self_rows) index the spheres
         self._spheres, self._time_origin = collision_spheres, float(time_origin)
+        self._self_pairs = _self_pairs_arg(self_collision_pairs, collision_spheres)
         cfg = resolve_config(config, overrides)
         if cfg.delay is None:
             cfg = cfg.replace(delay=0.0)
@@ -302,7 +304,8 @@ class SafetyFilterCore:
         # what pickling and copying rebuild the filter from (__reduce__); obstacles at that time
         self._init_kwargs = dict(torque_limits=torque_limits, dt=dt, config=cfg, accel_limits=accel_limits,
                                  velocity_limits=velocity_limits, horizon_s=horizon_s, kernels=kernels,
-                                 collision_spheres=collision_spheres, time_origin=time_origin)
+                                 collision_spheres=collision_spheres, time_origin=time_origin,
+                                 self_collision_pairs=self._self_pairs)
         if not isinstance(robot_model, RobotModel):
             raise ValueError("robot_model must implement esocbf_gym.models.robot_model.RobotModel")
         self.model = robot_model
@@ -413,6 +416,10 @@ class SafetyFilterCore:
             self._cert = CertifiedStep(self, self._cert_setup, cfg.on_assumption_violation)
             if kernels is None or kernels:
                 self.kernels_unavailable = self._chain_unavailable
+                if self.kernels_unavailable is None and self._self_pairs is not None:
+                    # the compiled pair kernel writes the obstacle pairs only
+                    self.kernels_unavailable = ("the self-collision rows (self_collision_pairs, safety.self_rows) "
+                                                "run on the Python path")
                 if self.kernels_unavailable is None:
                     from esocbf_gym.filter.certified_compiled import CertifiedFastStep
 
@@ -453,7 +460,8 @@ class SafetyFilterCore:
                                  "only; use margin='certified' (the default) or 'paper' for whole-arm rows")
             if getattr(self, "pair_barrier", None) is None:
                 self.pair_barrier = PairBarrier(self.model, self._spheres, obstacles, self.config.k1, self.config.k2,
-                                                ee_frame=getattr(self.model, "ee_frame", None))
+                                                ee_frame=getattr(self.model, "ee_frame", None),
+                                                self_pairs=self._self_pairs)
             else:
                 self.pair_barrier.set_obstacles(obstacles)
             self._obstacles_arg = list(obstacles)
@@ -984,6 +992,23 @@ class SafetyFilterCore:
             "rows": rows,
             "qp": qp,
         }
+
+
+def _self_pairs_arg(pairs: Any, spheres: Any) -> np.ndarray | None:
+    """The self-collision pairs as a (P, 2) int array, or None when there are none (named errors)."""
+    if pairs is None:
+        return None
+    try:
+        pr = np.asarray(pairs, dtype=np.int64)
+    except (TypeError, ValueError):
+        raise ValueError(f"self_collision_pairs must be a (P, 2) array of sphere indices, got {pairs!r}") from None
+    if pr.size == 0:
+        return None
+    if pr.ndim != 2 or pr.shape[1] != 2:
+        raise ValueError(f"self_collision_pairs must have shape (P, 2), got {pr.shape}")
+    if spheres is None:
+        raise ValueError("self_collision_pairs need collision_spheres (the pairs index into them)")
+    return pr.copy()
 
 
 def _restore_core(model: Any, obstacles: Any, kwargs: dict[str, Any], state: dict[str, Any] | None) -> SafetyFilterCore:

@@ -193,6 +193,13 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         the env was made with ``safety_geometry="arm"``, else the end-effector point), "ee" (the
         point only) or "arm"; with spheres, or an obstacle that is not a static sphere, every
         (sphere, obstacle) pair gets rows (`esocbf_gym.safety.pair_rows`, docs/whole_arm.md).
+    self_collision : rows for the arm's self-collision pairs (`esocbf_gym.safety.self_rows`:
+        h = ‖p_a − p_b‖² − (r_a + r_b)², both spheres moved by q): None (the spec's: the
+        ``self_collision_pairs`` of an env made with ``safety_geometry="arm", self_collision=True``,
+        the hand and link7 against link0-link3), False (none) or True (insists on the spec's pairs).
+        They need the spheres, so not with ``safety_geometry="ee"``. In both the paper and the
+        certified mode; the certified mode then runs on the Python path (``kernels_unavailable``
+        says so; ``kernels=True`` raises).
     **overrides : FilterConfig fields.
 
     `info["safety_filter"]` (every step and at reset)
@@ -229,12 +236,14 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         horizon_s: float = _DEFAULT_HORIZON_S,
         kernels: bool | None = None,
         safety_geometry: str | None = None,
+        self_collision: bool | None = None,
         **overrides: Any,
     ) -> None:
         # Only plain arguments are recorded (env.spec re-creation, check_env); a robot model or a
         # callable cannot be deep-copied and is not needed for envs with a safety_spec.
         gym.utils.RecordConstructorArgs.__init__(self, config=config, horizon_s=horizon_s, **overrides,
-                                                 **({} if safety_geometry is None else {"safety_geometry": safety_geometry}))
+                                                 **({} if safety_geometry is None else {"safety_geometry": safety_geometry}),
+                                                 **({} if self_collision is None else {"self_collision": self_collision}))
         gym.Wrapper.__init__(self, env)
         cfg = resolve_config(config, overrides)
         spec = getattr(env.unwrapped, "safety_spec", None)
@@ -265,6 +274,15 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         elif safety_geometry == "arm" and spheres is None:
             raise ValueError('safety_geometry="arm" needs an env whose safety_spec has collision_spheres '
                              '(make it with safety_geometry="arm")')
+        # self-collision rows: the spec's pairs (the env's self_collision option) unless told otherwise
+        if self_collision not in (None, True, False):
+            raise ValueError(f"self_collision must be None (the spec's), True or False, got {self_collision!r}")
+        self_pairs = getattr(spec, "self_collision_pairs", None) if spheres is not None else None
+        if self_collision is False:
+            self_pairs = None
+        elif self_collision is True and (self_pairs is None or len(self_pairs) == 0):
+            raise ValueError("self_collision=True needs an env made with safety_geometry=\"arm\", self_collision=True "
+                             "(its safety_spec.self_collision_pairs), and the filter's safety_geometry not \"ee\"")
         if spheres is None and not any(hasattr(o, "kind") and o.kind != "sphere" for o in obstacles or ()):
             as_obstacles(obstacles)  # named errors in the order the arguments are listed
         if torque_limits is None:
@@ -310,6 +328,7 @@ class ESOCBFSafetyFilter(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.core = SafetyFilterCore(robot_model, obstacles, torque_limits=torque_limits, dt=dt, config=cfg,
                                      accel_limits=accel_limits, velocity_limits=velocity_limits,
                                      horizon_s=horizon_s, kernels=kernels, collision_spheres=spheres,
+                                     self_collision_pairs=self_pairs,
                                      time_origin=float(getattr(spec, "time_origin", 0.0)) if spec is not None else 0.0)
         # the resolved config: every default the filter derived, stated, with the record of from what
         self.core.config = resolved_config(self.core, cfg, limits_record)

@@ -412,10 +412,16 @@ class PairBarrier:
     model: a robot model with a Pinocchio model (``pinocchio_model``); spheres: an object with
     ``bodies``, ``centers`` (m, body frames), ``radii`` (m) and ``static`` (the env's
     `CollisionSpheres` or `models.collision.SphereSet`), or None for the end-effector point
-    ``ee_frame``; obstacles: as `ObstacleSet`; prune: drop the rows the acceleration rows imply."""
+    ``ee_frame``; obstacles: as `ObstacleSet`; prune: drop the rows the acceleration rows imply;
+    self_pairs: (P, 2) indices into ``spheres`` of self-collision pairs that get rows too
+    (`safety.self_rows`), after the obstacle pairs; None or empty: none.
+
+    Row layout (both modes): the N obstacle pairs sphere-major (``sphere``, ``obstacle``), then the
+    P self pairs (``self_rows.pairs``); the certified mode's second block (end of the period)
+    repeats that order. ``n_pairs`` = N + P."""
 
     def __init__(self, model: Any, spheres: Any, obstacles: Sequence[Any], k1: float, k2: float, *,
-                 ee_frame: str | None = None, prune: bool = True) -> None:
+                 ee_frame: str | None = None, prune: bool = True, self_pairs: Any = None) -> None:
         from esocbf_gym.models.points import PinocchioPointSet
 
         pm = getattr(model, "pinocchio_model", None)
@@ -447,6 +453,13 @@ class PairBarrier:
         self.prune = bool(prune)
         self.set_obstacles(obstacles)
         self.n_pruned = 0
+        self.self_rows = None
+        if self_pairs is not None and np.asarray(self_pairs).size:
+            if spheres is None:
+                raise ValueError("self_collision_pairs need collision_spheres (the pairs index into them)")
+            from esocbf_gym.safety.self_rows import SelfCollisionRows  # deferred: self_rows builds on this module
+
+            self.self_rows = SelfCollisionRows(model, spheres, self_pairs, self.sphere_index, self.geom)
 
     def set_obstacles(self, obstacles: Sequence[Any]) -> None:
         """Replace the obstacles (their number must stay the same once set)."""
@@ -459,8 +472,19 @@ class PairBarrier:
         self.obstacle = np.tile(np.arange(obs.K), S)
 
     @property
-    def n_pairs(self) -> int:
+    def n_obstacle_pairs(self) -> int:
+        """N, the (sphere, obstacle) pairs."""
         return int(self.sphere.size)
+
+    @property
+    def n_self_pairs(self) -> int:
+        """P, the self-collision pairs with rows (0 without)."""
+        return 0 if self.self_rows is None else self.self_rows.P
+
+    @property
+    def n_pairs(self) -> int:
+        """N + P: every pair with rows (obstacle pairs first)."""
+        return self.n_obstacle_pairs + self.n_self_pairs
 
     def point_terms(self, q: np.ndarray, v: np.ndarray, Minv: np.ndarray) -> tuple[np.ndarray, ...]:
         """p (S, 3), J (S, 3, n), J M⁻¹ (S, 3, n), J̇v (S, 3) of the protected spheres at (q, v)."""
@@ -472,16 +496,33 @@ class PairBarrier:
         """`paper_pair_rows` at the estimate ẑ1 (velocity a, drift acc_drift) at time t (s)."""
         p, J, JM, Jd = self.point_terms(z1, a, Minv)
         par = self.obstacles.at(t)
-        return paper_pair_rows(p, J, JM, Jd, a, acc_drift, self.sphere, self.obstacle, self.r_s,
-                               self.obstacles.kind, par, margin, margin_dot, margin_ddot, self.k1, self.k2)
+        rows, w = paper_pair_rows(p, J, JM, Jd, a, acc_drift, self.sphere, self.obstacle, self.r_s,
+                                  self.obstacles.kind, par, margin, margin_dot, margin_ddot, self.k1, self.k2)
+        if self.self_rows is None:
+            return rows, w
+        sr, ws = self.self_rows.paper_rows(p, J, JM, Jd, a, acc_drift, margin, margin_dot, margin_ddot,
+                                           self.k1, self.k2)
+        return RobustRows(np.concatenate((rows.A, sr.A)), np.concatenate((rows.b, sr.b)),
+                          np.concatenate((rows.h_hat, sr.h_hat)), np.concatenate((rows.h_hat_dot, sr.h_hat_dot)),
+                          np.concatenate((rows.psi1, sr.psi1))), np.concatenate((w, ws))
 
     def certified_rows(self, q_r: np.ndarray, v_r: np.ndarray, Minv_r: np.ndarray, t: float, **kw: Any
                        ) -> tuple[CertifiedRows, np.ndarray, dict]:
         """`certified_pair_rows` at the row configuration q_r, velocity v_r and row time t (s)."""
         p, J, JM, Jd = self.point_terms(q_r, v_r, Minv_r)
         par = self.obstacles.at(t)
-        return certified_pair_rows(p, J, JM, Jd, v_r, sphere=self.sphere, obstacle=self.obstacle, r_s=self.r_s,
-                                   kind=self.obstacles.kind, par=par, k1=self.k1, k2=self.k2, geom=self.geom, **kw)
+        out = certified_pair_rows(p, J, JM, Jd, v_r, sphere=self.sphere, obstacle=self.obstacle, r_s=self.r_s,
+                                  kind=self.obstacles.kind, par=par, k1=self.k1, k2=self.k2, geom=self.geom, **kw)
+        if self.self_rows is None:
+            return out
+        (r1, w1, x1), (r2, w2, x2) = out, self.self_rows.certified_rows(p, J, JM, Jd, v_r, k1=self.k1, k2=self.k2, **kw)
+        N, P = w1.shape[0], w2.shape[0]
+        # [row time: obstacle pairs, self pairs; end of the period: the same order] (drop_implied's blocks)
+        rows = CertifiedRows(np.concatenate((r1.A[:N], r2.A[:P], r1.A[N:], r2.A[P:])),
+                             np.concatenate((r1.b[:N], r2.b[:P], r1.b[N:], r2.b[P:])),
+                             np.concatenate((r1.h_hat, r2.h_hat)), np.concatenate((r1.h_hat_dot, r2.h_hat_dot)),
+                             np.concatenate((r1.psi1, r2.psi1)), np.concatenate((r1.sample_margin, r2.sample_margin)))
+        return rows, np.concatenate((w1, w2)), {k: np.concatenate((x1[k], x2[k])) for k in x1}
 
     def drop_implied(self, A: np.ndarray, b: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                      scale: np.ndarray | None = None) -> np.ndarray:
