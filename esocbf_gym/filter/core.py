@@ -265,6 +265,9 @@ class SafetyFilterCore:
         zero-order-hold term); None: none.
     horizon_s : length of the precomputed margin table (s); afterwards the bound's final value.
     kernels : None (compiled path when available), True (required), False (Python path).
+    self_collision_pairs : (P, 2) indices into ``collision_spheres`` of self-collision pairs that get
+        rows (`esocbf_gym.safety.self_rows`, after the obstacle pairs); None or empty: none. A
+        certified filter with them runs on the Python path (``kernels_unavailable``).
     **overrides : FilterConfig fields.
     """
 

@@ -9,6 +9,7 @@
 | `projection` | the exact projections behind it: one row and the box, least-distance (NNLS), active-set polish | eq. 21, Remark 1 |
 | `qp_backends` | its backends behind `make_backend`: built-in exact solver, PIQP's dense API, qpsolvers | – |
 | `pair_rows` | `PairBarrier`: paper and certified rows for every (arm sphere, obstacle) pair — spheres, moving spheres, planes, boxes — and their pruning | eqs. 21, 28 |
+| `self_rows` | `SelfCollisionRows`: the same rows for self-collision pairs, h = ‖p_a − p_b‖² − (r_a + r_b)² with both spheres moved by q | eqs. 21, 28 |
 | `_row_kernels`, `_qp_kernels` | the paper and sound rows and the exact QP, compiled (numba) | eqs. 21, 28 |
 | `_certified_row_kernels`, `_pair_row_kernels` | the certified point rows and the certified pair rows, compiled (numba) | – |
 
