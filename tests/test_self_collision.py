@@ -288,6 +288,7 @@ def _fold_episode(env):
             statuses.append(info["safety_filter"]["qp_status"])
         if term or trunc:
             break
+    assert not term, info["reflex"]  # ran to its end, no reflex stop
     return np.array(hs), statuses
 
 

@@ -54,6 +54,10 @@ row is the one that was implied. With the certified default gains (k1 = k2 = 60)
 drops a static sphere pair once k1k2 h₋ exceeds the reachable |ḧ| and ḣ terms, i.e. beyond a
 clearance of about ((k1+k2)‖ṗ‖ + ‖p̈‖)/(k1k2) with ‖ṗ‖ ≤ Σρ_a(|q̇_a| + e_v,a + ā_a dt) and
 ‖p̈‖ ≤ Σρ_a ā_a + ρ2[V, V]: the velocity bound over the period × the gains (docs/whole_arm.md).
+
+**Self-collision pairs** (`safety.self_rows`): both modes' rows applied to the difference point
+p_a − p_b of two spheres of the arm, against a sphere of radius r_a + r_b at the origin;
+`PairBarrier(self_pairs=)` appends them after the obstacle pairs.
 """
 
 from __future__ import annotations
