@@ -194,9 +194,11 @@ def test_certified_self_rows_bound_sampled_true_states(arm):
             assert np.all(hdd >= G - 1e-4 * np.maximum(1.0, np.abs(G)))  # the dropped 2‖ḋ‖² ≥ 0
             assert np.all(G >= G_lo - 1e-9)
             checked += P
-        # the end-of-period rows are the row-time rows scaled by 1 + (k1 + k2) dt, as for obstacle pairs
+        # the layout `drop_implied` assumes: [row time: N + P pairs; end of period: the same, scaled by
+        # 1 + (k1 + k2) dt], each row wᵀM⁻¹u with the returned w
         c2 = 1.0 + c["dt"] * (pb.k1 + pb.k2)
-        np.testing.assert_allclose(rows.A[2 * N + P:], c2 * rows.A[sl], rtol=1e-12)
+        np.testing.assert_allclose(rows.A[:N + P], c["w"] @ c["Minv"], rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(rows.A[N + P:], c2 * (c["w"] @ c["Minv"]), rtol=1e-12, atol=1e-14)
     assert checked == 3 * 6 * P
     # zero errors: the lower bounds are the true values
     q, v = _near_contact(arm, rng), rng.normal(0.0, 0.4, 7)
