@@ -241,14 +241,16 @@ def test_the_robot_limits_win_over_the_obstacle_rows_when_they_cannot_both_hold(
         assert d["fallbacks"][name] == seen.get(name, 0), (name, d["fallbacks"], seen)
 
 
-def test_an_approaching_arm_keeps_the_obstacle_rows(panda_model):
-    """`within_robot_limits` relaxes the obstacle rows for the robot's limits only while the arm is
-    not closing in: h₋ + T·min(ḣ, 0) > 0 with ḣ = 2(p − c)ᵀJ v_r; otherwise the level-1 answer
-    stands (a possible reflex stop rather than a relaxed obstacle row)."""
+def test_an_approaching_arm_keeps_the_obstacle_rows(panda_model, monkeypatch):
+    """`within_robot_limits` relaxes the obstacle rows for the robot's limits except for an arm
+    moving into an obstacle it may reach within RELAX_HORIZON_S (0 s: one it may already touch,
+    h₋ ≤ 0), with ḣ = 2(p − c)ᵀJ v_r; there the level-1 answer stands (a possible reflex stop
+    rather than a relaxed obstacle row)."""
     from types import SimpleNamespace
 
     from esocbf_gym import SafetyFilterCore
-    from esocbf_gym.filter.certified_step import RELAX_HORIZON_S, within_robot_limits
+    from esocbf_gym.filter import certified_step
+    from esocbf_gym.filter.certified_step import within_robot_limits
 
     qdd_max = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
     q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
@@ -268,17 +270,25 @@ def test_an_approaching_arm_keeps_the_obstacle_rows(panda_model):
     A = np.vstack([np.zeros((2, n)), t.Minv, -t.Minv])
     b = np.zeros(2 + 2 * n)
     level1 = SimpleNamespace(status="relaxed_limits", u=np.full(7, 80.0))  # far past every q̈max
-    h_lo = np.array([0.05**2 - 0.03**2])
+    clear = np.array([0.05**2 - 0.03**2])  # h₋ > 0: clear of the surface in the worst case
+    touching = np.array([-1e-5])  # h₋ ≤ 0: it may touch
     # the velocity that moves the point straight at the obstacle's centre at 0.5 m/s
     v_in = np.linalg.lstsq(t.J, np.array([0.0, 0.0, -0.5]), rcond=None)[0]
     hd = 2.0 * (t.p - center) @ (t.J @ v_in)
-    assert h_lo[0] + RELAX_HORIZON_S * hd < 0  # it would reach the obstacle within the horizon
+    assert hd < 0 and clear[0] + 0.05 * hd < 0  # it would reach the obstacle within 50 ms
     args = (t.p, t.J, center[None, :], t.Minv, np.zeros(n))
     rest = (np.full(n, 0.1), np.full(n, 1e-4), np.full(n, 5.0), q0)
-    out = within_robot_limits(StubQP(), s, level1, np.zeros(n), A, b, h_lo, *args, v_in, *rest)
-    assert out is level1 and not calls
-    out = within_robot_limits(StubQP(), s, level1, np.zeros(n), A, b, h_lo, *args, -v_in, *rest)
-    assert out.status == "relaxed_barrier" and len(calls) == 1
+
+    def call(res, h_lo, v):
+        return within_robot_limits(StubQP(), s, res, np.zeros(n), A, b, h_lo, *args, v, *rest)
+
+    assert certified_step.RELAX_HORIZON_S == 0.0
+    assert call(level1, touching, v_in) is level1 and not calls  # moving into it: level 1 stands
+    assert call(level1, touching, -v_in).status == "relaxed_barrier"  # moving away
+    assert call(level1, clear, v_in).status == "relaxed_barrier"  # clear of it in the worst case
+    monkeypatch.setattr(certified_step, "RELAX_HORIZON_S", 0.05)
+    assert call(level1, clear, v_in) is level1  # reached within the horizon
+    assert len(calls) == 2
     # the robot-limit rows replace the enforced ones: wider than ā by q̈max − ā where neither
     # the velocity nor the position rows bind (at rest, mid-range)
     lo = calls[0][2:2 + n]
@@ -287,4 +297,4 @@ def test_an_approaching_arm_keeps_the_obstacle_rows(panda_model):
     # (holding the arm at rest: u = G with the disturbance estimate d_r = −M⁻¹G of the paper's Δd)
     calm = SimpleNamespace(status="relaxed_limits", u=t.G.copy())
     held = (t.p, t.J, center[None, :], t.Minv, -t.Minv @ t.G)
-    assert within_robot_limits(StubQP(), s, calm, np.zeros(n), A, b, h_lo, *held, np.zeros(n), *rest) is calm
+    assert within_robot_limits(StubQP(), s, calm, np.zeros(n), A, b, clear, *held, np.zeros(n), *rest) is calm

@@ -122,6 +122,7 @@ import numpy as np
 
 from esocbf_gym.presets import path as preset_path
 from esocbf_gym.experiments.strict import SpecError, check_mapping, check_name, check_number
+from esocbf_gym.safety.qp import FALLBACK_STATUSES as _FALLBACK_CLASSES
 
 __all__ = [
     "SpecError",
@@ -162,7 +163,6 @@ DEFAULT_SPEC = preset_path("campaigns/default")
 ENV_ID = "esocbf_gym/PandaObstacle-v0"
 _SHAPES = ("constant", "sinusoid", "random_walk")
 _FILTER_TYPES = ("none", "default", "config", "baseline")
-_FALLBACK_CLASSES = ("relaxed_limits", "relaxed", "fallback_brake", "invalid_input")
 _PAPER_F_DIS = (6.0, 6.0, 6.0, 6.0, 2.0, 2.0, 2.0)
 _PAPER_OVERSHOOT = 0.10  # m: PandaObstacle-v0's reference_overshoot default (the paper's path)
 

@@ -98,9 +98,11 @@ def resolve_assumptions(cfg: FilterConfig, tau: np.ndarray) -> dict[str, np.ndar
             "initial_acceleration": a0}
 
 
-#: s: the obstacle rows may be relaxed for the robot's limits only while the worst-case approach
-#: of now cannot reach an obstacle within this time (`within_robot_limits`)
-RELAX_HORIZON_S = 0.05
+#: s: the obstacle rows keep priority over the robot's limits for an obstacle the arm, at its
+#: present speed, reaches within this time from the certified lower bound h₋ (`within_robot_limits`);
+#: 0: only for one it may already touch (h₋ ≤ 0) while moving in. On the 500 episodes of the
+#: campaign envelope 0 s gave 0 reflex stops and 0 violations, 0.05 s 2 reflex stops
+RELAX_HORIZON_S = 0.0
 
 #: the fallbacks whose answer may leave the joint-limit rows (`within_robot_limits`)
 _LEAVES_LIMITS = frozenset(("relaxed_limits", "relaxed", "fallback_brake"))
@@ -125,14 +127,14 @@ def within_robot_limits(qp: Any, s: "CertifiedSetup", res: Any, brake: np.ndarra
     The step then carries no obstacle guarantee (it had none to give: the rows could not hold
     within the robot's limits); it is counted as a fallback.
 
-    It is taken only while the arm is not closing in on an obstacle: no obstacle with ḣ < 0 and
-    h₋ + T·ḣ ≤ 0, h₋ being the rows' certified lower bound of h at the row time (m²), ḣ = 2(p − c)ᵀJ v_r
-    its rate at the row's velocity estimate (m²/s; p, J at the row configuration) and
-    T = RELAX_HORIZON_S. An arm that would reach an obstacle within T at its present speed keeps the
-    obstacle rows exact (level 1), at the price of a possible reflex stop; an arm at rest or moving
-    away (also one that starts too close for the rows to hold) keeps within the robot's limits: a
-    choice between two fallbacks, neither of which carries the theorem. Returns `res` unchanged
-    otherwise."""
+    It is not taken for an arm moving into an obstacle it may already touch: an obstacle with
+    ḣ < 0 and h₋ + T·ḣ ≤ 0, h₋ being the rows' certified lower bound of h at the row time (m²),
+    ḣ = 2(p − c)ᵀJ v_r its rate at the row's velocity estimate (m²/s; p, J at the row
+    configuration) and T = RELAX_HORIZON_S (0 s by default: h₋ ≤ 0), keeps the obstacle rows exact
+    (level 1), at the price of a possible reflex stop. Anywhere else, an arm at rest, moving away,
+    or still clear of the surface in the worst case (also one that starts too close for the rows
+    to hold) keeps within the robot's limits: a choice between two fallbacks, neither of which
+    carries the theorem. Returns `res` unchanged otherwise."""
     if res.status not in _LEAVES_LIMITS:
         return res
     if h_lo.size:
