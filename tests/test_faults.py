@@ -6,6 +6,8 @@ reading not fed to the observer, and recovery once the fault has cleared."""
 from __future__ import annotations
 
 import copy
+import sys
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -24,6 +26,9 @@ from esocbf_gym.filter.faults import (
     reading_faults,
 )
 from esocbf_gym.filter.vector import ESOCBFVectorFilter
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from helpers import FaultyObservation, nan_at_joint_2  # noqa: E402
 
 QP_STATUSES = {"unconstrained", "fast_path", "optimal"}
 PAPER = FilterConfig.from_dict(PAPER_PRESET)
@@ -111,31 +116,6 @@ def _short(**kw):
     return out
 
 
-class _Faulty(gym.Wrapper):
-    """Replaces the observation returned by step number `at` (1-based) with `bad(obs)`."""
-
-    def __init__(self, env, at, bad):
-        super().__init__(env)
-        self.at, self.bad, self.i = at, bad, 0
-
-    def reset(self, **kw):
-        self.i = 0
-        return self.env.reset(**kw)
-
-    def step(self, action):
-        obs, r, te, tr, info = self.env.step(action)
-        self.i += 1
-        info["clean_obs"] = obs
-        if self.i == self.at:
-            obs = self.bad(np.array(obs, dtype=float))
-        return obs, r, te, tr, info
-
-
-def _nan(o):
-    o[2] = np.nan
-    return o
-
-
 def _inf(o):
     o[5] = -np.inf
     return o
@@ -150,14 +130,14 @@ def _jump(o):
     return o
 
 
-FAULTS = {"non_finite": _nan, "inf": _inf, "shape": _shape, "jump": _jump}
+FAULTS = {"non_finite": nan_at_joint_2, "inf": _inf, "shape": _shape, "jump": _jump}
 KIND = {"non_finite": "non_finite", "inf": "non_finite", "shape": "shape", "jump": "jump"}
 
 
 def _filtered(bad, at, kernels, config=None, **env_kw):
     if kernels:
         pytest.importorskip("numba")
-    env = ESOCBFSafetyFilter(_Faulty(gym.make("esocbf_gym/PandaObstacle-v0", **_short(**env_kw)), at, bad),
+    env = ESOCBFSafetyFilter(FaultyObservation(gym.make("esocbf_gym/PandaObstacle-v0", **_short(**env_kw)), at, bad),
                              config, kernels=kernels)
     assert env.kernels is kernels
     return env
@@ -204,7 +184,7 @@ def test_the_fault_step_brakes(kernels):
     """Early in the episode the arm is at rest and no row is active: the fault step's torque is the
     braking torque G − M·brake_gain·ẑ2 at ẑ1, computed here from the model's own M and G."""
     at = 3
-    env = _filtered(_nan, at, kernels)
+    env = _filtered(nan_at_joint_2, at, kernels)
     pid = PIDController.from_env(env)
     obs, _ = env.reset(seed=0)
     for _ in range(at):
@@ -230,7 +210,7 @@ def test_the_bad_reading_is_not_fed_to_the_observer(config):
         obs, *_ = env.step(pid.predict(obs)[0])
     action = pid.predict(obs)[0]
     twins = [copy.deepcopy(env) for _ in range(2)]
-    bad = [_nan(obs.copy()), _jump(obs.copy())]
+    bad = [nan_at_joint_2(obs.copy()), _jump(obs.copy())]
     outs = []
     for twin, b in zip(twins, bad):
         twin._q_k = twin._raw_q(b)  # the filter's copy of the reading, as env.step stores it
@@ -254,7 +234,7 @@ def test_compiled_and_python_paths_agree_through_a_fault():
 def test_nan_action_after_a_nan_reading_brakes_instead_of_raising():
     """A PID fed the NaN reading outputs NaN from then on (its velocity filter keeps it): the filter
     brakes for the rest of the episode instead of raising on_invalid_action's ValueError."""
-    env = _filtered(_nan, 50, True)
+    env = _filtered(nan_at_joint_2, 50, True)
     pid = PIDController.from_env(env)
     obs, _ = env.reset(seed=0)
     statuses = []
@@ -324,7 +304,7 @@ def _run_plain(env, steps):
 
 
 def test_fault_detection_off_restores_the_error():
-    env = ESOCBFSafetyFilter(_Faulty(gym.make("esocbf_gym/PandaObstacle-v0", **_short()), 5, _nan),
+    env = ESOCBFSafetyFilter(FaultyObservation(gym.make("esocbf_gym/PandaObstacle-v0", **_short()), 5, nan_at_joint_2),
                              fault_detection=False)
     pid = PIDController.from_env(env)
     obs, _ = env.reset(seed=0)
@@ -341,7 +321,7 @@ def _vector(config, at, bad):
     def make(i):
         def thunk():
             env = gym.make("esocbf_gym/PandaObstacle-v0", episode_duration=0.3)
-            return _Faulty(env, at, bad) if i == 1 else _Faulty(env, 10**9, bad)
+            return FaultyObservation(env, at, bad) if i == 1 else FaultyObservation(env, 10**9, bad)
         return thunk
 
     return ESOCBFVectorFilter(gym.vector.SyncVectorEnv([make(0), make(1)]), config)
@@ -373,8 +353,8 @@ def test_batched_filter_matches_the_single_filter_through_a_fault():
     """Paper mode (BatchedSafetyFilter): the faulty sub-env's torques equal those of one
     ESOCBFSafetyFilter given the same readings and actions."""
     at = 40
-    venv = _vector(PAPER_ROWS, at, _nan)
-    single = ESOCBFSafetyFilter(_Faulty(gym.make("esocbf_gym/PandaObstacle-v0", episode_duration=0.3), at, _nan),
+    venv = _vector(PAPER_ROWS, at, nan_at_joint_2)
+    single = ESOCBFSafetyFilter(FaultyObservation(gym.make("esocbf_gym/PandaObstacle-v0", episode_duration=0.3), at, nan_at_joint_2),
                                 PAPER_ROWS, kernels=True)
     venv.reset(seed=[0, 1])
     single.reset(seed=1)
@@ -391,7 +371,7 @@ def test_batched_filter_matches_the_single_filter_through_a_fault():
 
 
 def test_vector_filter_brakes_on_nan_actions_after_a_nan_reading():
-    env = _vector(None, 20, _nan)
+    env = _vector(None, 20, nan_at_joint_2)
     env.reset(seed=0)
     base = env.template.model.gravity(env.template.unwrapped.q0)
     a = np.tile(base, (2, 1))
@@ -409,7 +389,7 @@ def test_vector_filter_brakes_on_nan_actions_after_a_nan_reading():
 def test_a_pickled_filter_keeps_its_fault_state():
     import pickle
 
-    env = _filtered(_nan, 20, True)
+    env = _filtered(nan_at_joint_2, 20, True)
     pid = PIDController.from_env(env)
     obs, _ = env.reset(seed=0)
     for _ in range(21):

@@ -5,8 +5,9 @@ whose reference folds the hand into link1 held out by the filter (unfiltered: in
 
 from __future__ import annotations
 
-import copy
+import sys
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -20,6 +21,9 @@ from esocbf_gym.models.points import PinocchioPointSet
 from esocbf_gym.models.robot_model import PinocchioRobotModel
 from esocbf_gym.safety.pair_rows import PairBarrier, PairGeometry
 from esocbf_gym.safety.self_rows import difference_geometry
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from helpers import assert_a_copy_steps_as_the_original, true_period_states  # noqa: E402
 
 # a straight reference from p(q0) to a goal next to link1: its joint-space IK path ends with the hand's
 # spheres 3 cm inside link1's (h_self = -0.0066 m²); the only obstacle is far from the arm
@@ -221,14 +225,7 @@ def test_certified_self_rows_inter_sample_bound_against_finite_differences(arm):
         H3, dt = c["aux"]["H3"][N:], c["dt"]
         assert H3.shape == (P,)
         for _ in range(3):
-            q0 = c["q_r"] + rng.uniform(-1, 1, 7) * c["e_q"]
-            v0 = c["v_r"] + rng.uniform(-1, 1, 7) * c["e_v"]
-            a0 = c["a_nom"] + rng.uniform(-1, 1, 7) * (c["e_d"] + c["n_M"])
-            j = rng.uniform(-1, 1, 7) * c["jerk"]
-
-            def state(s):
-                return (q0 + v0 * s + a0 * s * s / 2 + j * s**3 / 6, v0 + a0 * s + j * s * s / 2, a0 + j * s)
-
+            state = true_period_states(c, rng)
             for s in (0.0, 0.5 * dt, dt):
                 dG = (_self_G(arm, *state(s + 1e-5)) - _self_G(arm, *state(s - 1e-5))) / 2e-5
                 assert np.all(np.abs(dG) <= H3 * (1 + 1e-6) + 1e-6)
@@ -325,16 +322,5 @@ def test_a_copy_of_a_self_collision_filter_steps_as_the_original():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         env = esocbf_gym.ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaObstacle-v0", **FOLD_SHORT))
-    pid = PIDController.from_env(env)
-    obs, _ = env.reset(seed=0)
-    for _ in range(300):
-        a, _ = pid.predict(obs)
-        obs, *_ = env.step(a)
-    twin = copy.deepcopy(env.core)
+    twin = assert_a_copy_steps_as_the_original(env, warm=300, compare=50)
     assert twin.pair_barrier.n_self_pairs == 70
-    q = env.core._q_k.copy()
-    for _ in range(50):
-        a, _ = pid.predict(obs)
-        u1, _ = env.core.step(q, a)
-        u2, _ = twin.step(q, a)
-        np.testing.assert_array_equal(u1, u2)

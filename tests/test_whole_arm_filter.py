@@ -5,8 +5,9 @@ end-effector point alone lets a link through."""
 
 from __future__ import annotations
 
-import copy
+import sys
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -16,6 +17,9 @@ import esocbf_gym
 from esocbf_gym.agents import PIDController
 from esocbf_gym.safety import pair_rows
 from esocbf_gym.safety.pair_rows import implied_rows
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from helpers import assert_a_copy_steps_as_the_original  # noqa: E402
 
 # a crossing early in a short episode: the pairs are active within 2 s
 CROSS = dict(reference_start=0.3, reference_duration=1.8, episode_duration=2.4, crossing_time=1.2,
@@ -137,18 +141,7 @@ def test_arm_filter_keeps_every_link_out_where_the_point_filter_lets_one_through
 
 def test_a_copy_of_a_whole_arm_filter_steps_as_the_original():
     env = esocbf_gym.ESOCBFSafetyFilter(gym.make("esocbf_gym/PandaCrossing-v0", **CROSS), k1=20.0, k2=20.0)
-    pid = PIDController.from_env(env)
-    obs, _ = env.reset(seed=0)
-    for _ in range(900):
-        a, _ = pid.predict(obs)
-        obs, *_ = env.step(a)
-    twin = copy.deepcopy(env.core)
-    q = env.core._q_k.copy()
-    for _ in range(200):
-        a, _ = pid.predict(obs)
-        u1, _ = env.core.step(q, a)
-        u2, _ = twin.step(q, a)
-        np.testing.assert_array_equal(u1, u2)
+    assert_a_copy_steps_as_the_original(env, warm=900, compare=200)
 
 
 def test_the_fused_batched_filter_refuses_pairs_and_the_certified_batch_runs_them():

@@ -5,6 +5,9 @@ inter-sample bound against finite differences, and the pruning's soundness."""
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -23,6 +26,9 @@ from esocbf_gym.safety.pair_rows import (
     paper_pair_rows,
     path_jerk_bound,
 )
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from helpers import true_period_states  # noqa: E402
 
 ROT = Rotation.from_euler("xyz", [0.3, -0.5, 0.9]).as_matrix()
 
@@ -252,14 +258,7 @@ def test_certified_inter_sample_bound_against_finite_differences(arm):
         c = _cert_case(model, pts, r_all, S, rng, t0)
         N, dt, H3 = c["sph"].size, c["dt"], c["aux"]["H3"]
         for _ in range(3):
-            q0 = c["q_r"] + rng.uniform(-1, 1, 7) * c["e_q"]
-            v0 = c["v_r"] + rng.uniform(-1, 1, 7) * c["e_v"]
-            a0 = c["a_nom"] + rng.uniform(-1, 1, 7) * (c["e_d"] + c["n_M"])
-            j = rng.uniform(-1, 1, 7) * c["jerk"]
-
-            def state(s):
-                return (q0 + v0 * s + a0 * s * s / 2 + j * s**3 / 6, v0 + a0 * s + j * s * s / 2, a0 + j * s)
-
+            state = true_period_states(c, rng)
             for i in rng.choice(N, 15, replace=False):
                 for s in (0.0, 0.5 * dt, dt):
                     ds = 1e-5

@@ -3,6 +3,7 @@ paper scenario's safety claims."""
 
 from __future__ import annotations
 
+import sys
 import warnings
 from pathlib import Path
 
@@ -23,6 +24,9 @@ PAPER_OMEGAS = [(20, 10, 20, 10, 5, 5, 5), (25, 15, 25, 15, 10, 10, 10), (30, 20
 SOUND = FilterConfig.from_yaml(Path(__file__).resolve().parents[1] / "configs" / "sound.yaml")
 # the paper's construction (eq. 28, start "pass", ω1, k = 10, 5), the default before the certified mode
 from esocbf_gym.filter.config import PAPER_PRESET  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from helpers import FaultyObservation, nan_at_joint_2  # noqa: E402
 
 PAPER = FilterConfig.from_dict(PAPER_PRESET)
 PAPER_DELTAS = [(203.0, 87.0, 12.0), (189.0, 80.0, 10.0), (178.0, 75.0, 8.0), (167.0, 70.0, 5.0)]
@@ -164,24 +168,9 @@ def test_nan_observation_names_the_field():
         env._extract_q(np.array([0, 0, np.nan, 0, 0, 0, 0.0]))
 
 
-class _NaNAt(gym.Wrapper):
+def _NaNAt(env, at):
     """Puts NaN into joint 2 of the observation returned by step number ``at``."""
-
-    def __init__(self, env, at):
-        super().__init__(env)
-        self.at, self.i = at, 0
-
-    def reset(self, **kw):
-        self.i = 0
-        return self.env.reset(**kw)
-
-    def step(self, action):
-        obs, r, te, tr, info = self.env.step(action)
-        self.i += 1
-        if self.i == self.at:
-            obs = np.array(obs, dtype=float)
-            obs[2] = np.nan
-        return obs, r, te, tr, info
+    return FaultyObservation(env, at, nan_at_joint_2)
 
 
 @pytest.mark.parametrize("kernels", [False, True])

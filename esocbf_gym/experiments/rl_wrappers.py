@@ -79,6 +79,19 @@ def _box(space: gym.Space, name: str) -> gym.spaces.Box:
     return space
 
 
+def _torque_interface(env: gym.Env, name: str) -> tuple[Any, int, np.ndarray, np.ndarray]:
+    """(safety_spec, n joints, torque low, torque high (N·m)) of an env whose action is the joint
+    torque, for a wrapper `name` that turns another action into it."""
+    spec = getattr(env.unwrapped, "safety_spec", None)
+    if spec is None:
+        raise ValueError(f"{name} needs env.unwrapped.safety_spec (model file, dt, q slice, limits)")
+    n = int(spec.n_joints)
+    inner = _box(env.action_space, name)
+    if inner.shape != (n,):
+        raise ValueError(f"inner action space must have shape ({n},), got {inner.shape}")
+    return spec, n, np.asarray(inner.low, dtype=np.float64), np.asarray(inner.high, dtype=np.float64)
+
+
 # ---------------------------------------------------------------------------------------------
 class ActionRepeat(gym.Wrapper):
     """Repeat each action for `repeat` inner steps and aggregate what happened.
@@ -252,17 +265,9 @@ class JointTargetPD(gym.Wrapper):
         reset_on_intervention: bool | str = "start",
     ) -> None:
         super().__init__(env)
-        spec = getattr(env.unwrapped, "safety_spec", None)
-        if spec is None:
-            raise ValueError("JointTargetPD needs env.unwrapped.safety_spec (model file, dt, q slice, limits)")
+        spec, n, self.torque_low, self.torque_high = _torque_interface(env, "JointTargetPD")
         self._spec = spec
-        n = int(spec.n_joints)
         self.n = n
-        inner = _box(env.action_space, "JointTargetPD")
-        if inner.shape != (n,):
-            raise ValueError(f"inner action space must have shape ({n},), got {inner.shape}")
-        self.torque_low = np.asarray(inner.low, dtype=np.float64)
-        self.torque_high = np.asarray(inner.high, dtype=np.float64)
         if target not in ("offset", "absolute"):
             raise ValueError(f"target must be 'offset' or 'absolute', got {target!r}")
         if velocity not in ("fd", "eso"):
@@ -553,17 +558,9 @@ class EndEffectorTargetOSC(gym.Wrapper):
         velocity_tau: float = 0.003,
     ) -> None:
         super().__init__(env)
-        spec = getattr(env.unwrapped, "safety_spec", None)
-        if spec is None:
-            raise ValueError("EndEffectorTargetOSC needs env.unwrapped.safety_spec (model file, dt, q slice, limits)")
+        spec, n, self.torque_low, self.torque_high = _torque_interface(env, "EndEffectorTargetOSC")
         self._spec = spec
-        n = int(spec.n_joints)
         self.n = n
-        inner = _box(env.action_space, "EndEffectorTargetOSC")
-        if inner.shape != (n,):
-            raise ValueError(f"inner action space must have shape ({n},), got {inner.shape}")
-        self.torque_low = np.asarray(inner.low, dtype=np.float64)
-        self.torque_high = np.asarray(inner.high, dtype=np.float64)
         for name, val in (("bandwidth", bandwidth), ("target_bandwidth", target_bandwidth),
                           ("max_speed", max_speed), ("max_accel", max_accel), ("leash", leash),
                           ("max_joint_accel", 1.0 if max_joint_accel is None else max_joint_accel),

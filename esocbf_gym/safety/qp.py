@@ -139,6 +139,14 @@ QP_STATUSES: tuple[str, ...] = (
     QPStatus.INVALID_INPUT,
 )
 
+def _normalised_rows(A: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The rows A u ≥ b divided by ‖A_i‖, so that a row's slack is its violation in N·m; a zero
+    row is not changed by u and stays zero (0 ≥ 0 leaves the slack problems)."""
+    norms = np.sqrt(np.einsum("ij,ij->i", A, A))
+    inv = np.divide(1.0, norms, out=np.zeros_like(norms), where=norms > 0)
+    return A * inv[:, None], b * inv
+
+
 #: the statuses of a step that left the exact problem, in the order of the fallback levels
 FALLBACK_STATUSES: tuple[str, ...] = (
     QPStatus.RELAXED_LIMITS,
@@ -265,6 +273,9 @@ class SafetyQP:
             self._class_scale[self.priority_rows:] = LIMIT_SLACK_SCALE
             self._hard = np.zeros(self.n_rows, dtype=bool)
             self._hard[: self.priority_rows] = True
+            # solve_limits_hard: the limit rows as constraints, or weighted first
+            self._limits = ~self._hard
+            self._limits_first_scale = np.where(self._limits, 1.0, LIMIT_SLACK_SCALE)
         w = float(slack_weight)
         if not math.isfinite(w) or w <= 0:
             raise ValueError(f"slack_weight must be finite and > 0, got {slack_weight!r}")
@@ -351,11 +362,7 @@ class SafetyQP:
         A = np.asarray(A, dtype=float)
         b = np.asarray(b, dtype=float)
         n, k = self.n, self.n_rows
-        if u_nom.shape != (n,) or A.shape != (k, n) or b.shape != (k,):
-            raise ValueError(
-                f"expected u_nom {(n,)}, A {(k, n)}, b {(k,)}; got {u_nom.shape}, {A.shape}, "
-                f"{b.shape}"
-            )
+        self._check_shapes(u_nom, A, b)
         # one finiteness test for all inputs: NaN and ±inf propagate through the sums
         if not math.isfinite(float(u_nom.sum()) + float(A.sum()) + float(b.sum())):
             return self._brake_result(
@@ -402,10 +409,7 @@ class SafetyQP:
             message = f"rows {bad} infeasible with the box (Remark 1 check)"
 
         # the slack problems on rows normalised to N·m (module doc, step 4)
-        norms = np.sqrt(np.einsum("ij,ij->i", A, A))
-        # a zero row is not changed by u: it leaves the slack problems (0 ≥ 0)
-        inv = np.divide(1.0, norms, out=np.zeros_like(norms), where=norms > 0)
-        An, bn = A * inv[:, None], b * inv
+        An, bn = _normalised_rows(A, b)
         hard = self._hard
         if hard is not None and not bool((_rows_box_max(A[hard], self.lb, self.ub) - b[hard] < -tol[hard]).any()):
             try:
@@ -435,6 +439,14 @@ class SafetyQP:
 
     __call__ = solve
 
+    def _check_shapes(self, u_nom: FloatArray, A: FloatArray, b: FloatArray) -> None:
+        n, k = self.n, self.n_rows
+        if u_nom.shape != (n,) or A.shape != (k, n) or b.shape != (k,):
+            raise ValueError(
+                f"expected u_nom {(n,)}, A {(k, n)}, b {(k,)}; got {u_nom.shape}, {A.shape}, "
+                f"{b.shape}"
+            )
+
     def _exact_backend(self) -> QPBackend:
         """The built-in exact (LDP) backend for this problem's size and box, made on first use."""
         be = getattr(self, "_exact", None)
@@ -460,24 +472,20 @@ class SafetyQP:
         u_nom = np.asarray(u_nom, dtype=float)
         A = np.asarray(A, dtype=float)
         b = np.asarray(b, dtype=float)
-        if u_nom.shape != (self.n,) or A.shape != (self.n_rows, self.n) or b.shape != (self.n_rows,):
-            raise ValueError(f"expected u_nom {(self.n,)}, A {(self.n_rows, self.n)}, b {(self.n_rows,)}; "
-                             f"got {u_nom.shape}, {A.shape}, {b.shape}")
+        self._check_shapes(u_nom, A, b)
         if not math.isfinite(float(u_nom.sum()) + float(A.sum()) + float(b.sum())):
             return None
-        limits = ~self._hard
+        limits = self._limits
         rs = _row_scale(A, b, self._span)
-        norms = np.sqrt(np.einsum("ij,ij->i", A, A))
-        inv = np.divide(1.0, norms, out=np.zeros_like(norms), where=norms > 0)
         np.maximum(u_nom, self.lb, out=self._uc)
         np.minimum(self._uc, self.ub, out=self._uc)
-        An, bn = A * inv[:, None], b * inv
+        An, bn = _normalised_rows(A, b)
         if not bool((_rows_box_max(A[limits], self.lb, self.ub) - b[limits] < -rs[limits] * self.feas_tol).any()):
             ans = self._relaxed_any(u_nom, An, bn, limits, A, b, rs)
             if ans is not None:
                 return self._result(ans[0], QPStatus.RELAXED_BARRIER, ans[2], ans[1], u_nom, A @ ans[0] - b, rs,
                                     t_start, "barrier rows relaxed within the limit rows")
-        sc = np.where(limits, 1.0, LIMIT_SLACK_SCALE)
+        sc = self._limits_first_scale
         ans = self._relaxed_any(u_nom, An * sc[:, None], bn * sc, None, A, b, rs)
         if ans is None:
             return None
