@@ -428,3 +428,40 @@ def test_the_default_on_20_episodes_of_the_envelope(tmp_path):
     (row,) = json.loads((out / "figures.json").read_text())["figures"]
     assert row["episodes"] == 20 and row["completed"] == 20, row
     assert row["violating_episodes"] == 0 and row["crashes"] == 0 and row["reflex_stops"] == 0, row
+
+
+def _compare_script():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "campaign_compare.py"
+    spec = importlib.util.spec_from_file_location("campaign_compare", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_campaign_compare_pairs_episodes_and_splits_by_the_reference_reflex_stops(tmp_path, capsys):
+    """scripts/campaign_compare.py on hand-made records: ratios per episode, the split by A's
+    reflex stops, B's fallback steps; a crash in either file leaves the episode out."""
+    def rec(ep, rmse, reflex=False, delay=0.0, outcome="ok", counts=None):
+        return {"episode": ep, "outcome": outcome, "tracking_rmse_m": rmse, "reflex_stop": reflex,
+                "violating": False, "scenario": {"action_delay": delay},
+                "qp_status_counts": counts or {"optimal": 10}}
+
+    a = [rec(0, 0.01), rec(1, 0.02, reflex=True), rec(2, 0.04, delay=0.013), rec(3, 0.01, outcome="crash")]
+    b = [rec(0, 0.03, counts={"optimal": 8, "relaxed_barrier": 2}), rec(1, 0.10), rec(2, 0.04, delay=0.013),
+         rec(3, 0.05)]
+    pa, pb = tmp_path / "a.jsonl", tmp_path / "b.jsonl"
+    pa.write_text("\n".join(json.dumps(r) for r in a) + "\n")
+    pb.write_text("\n".join(json.dumps(r) for r in b) + "\n")
+    cc = _compare_script()
+    assert cc.main([str(pa), str(pb)]) == 0
+    out = capsys.readouterr().out
+    assert "episodes in both: 3" in out
+    assert "median per-episode RMSE ratio B / A: 3.0 x over 3" in out  # ratios 3, 5, 1
+    assert "no delay: 4.0 x over 2" in out and "12-15 ms: 1.0 x over 1" in out
+    assert "ended on a reflex: 1; in B: reflex 0, violating 0, median RMSE 100.0 mm" in out
+    assert "without a reflex stop: 2; median RMSE A 25.0 mm, B 35.0 mm" in out
+    assert "fallback steps 2 (6.67 %): {'relaxed_barrier': 2}" in out
+    assert cc.main([str(pa), str(tmp_path / "missing.jsonl")]) == 2
